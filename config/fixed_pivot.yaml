@@ -1,0 +1,42 @@
+# Fixed pivot: the tapping robot's spinner and motor with the frame clamped to a table, as used
+# for the off-line spinner identification (thesis 3.2, simulation 4.1 with Appendix A.2 values,
+# experiment 6.1).  SI units.  ROS 2 params file (--ros-args --params-file ...).
+# Every float is written with a decimal point (ROS types parameters from YAML).
+# Thesis 6.1 ran the bench test from a 12.0 V bench supply; Appendix A.2.1 (and so the
+# simulation of 4.1) uses the battery's 11.6 V: set motor.V_b: 12.0 to mirror the experiment.
+/**:
+  ros__parameters:
+    robot: fixed_pivot           # fixed_pivot | basketball | tapping
+    variant: ""
+    g: 9.81                      # [m/s^2] gravity
+    seed: 0                      # sensor-noise random seed
+    spinner:
+      m_p: 0.165934              # [kg] spinner mass (Appendix A.2)
+      l_p: 0.042                 # [m] spinner arm (Appendix A.2)
+      I_p: 0.000461              # [kg m^2] spinner inertia (Appendix A.2)
+      delta_theta: 0.448571429   # [rad] encoder mounting offset (Appendix A.2)
+    motor:
+      eta: 0.8                   # [-] efficiency (Appendix A.2.1)
+      K_v: 41.46902303           # [rad/(s V)] speed constant (Appendix A.2.1)
+      R_g: 5.8                   # [-] gear ratio (Appendix A.2.1)
+      T_s: 4921.828491           # [rad/(s N m)] speed/torque gradient (Appendix A.2.1)
+      V_b: 11.6                  # [V] supply voltage (Appendix A.2.1; 12.0 in experiment 6.1)
+    sensors:
+      encoder:
+        counts_per_rev: 4096     # 1024-line quadrature encoder, x4 decoding (thesis 5.1)
+        power_up_angle: 0.0      # [rad] encoder angle at power-up
+      ir:                        # not used by the fixed pivot; kept for a uniform sensor set
+        b: -0.0073               # [m]
+        m: 152.5                 # [count m]
+        min_range: 0.04          # [m]
+        max_range: 0.30          # [m]
+        refresh_hz: 60.0         # [Hz]
+        adc_bits: 12
+        noise_std: 2.0           # [counts]
+        adc_noise_std: 1.0       # [counts]
+        mount_dx: 0.0            # [m]
+        mount_dz: 0.1            # [m] reads a constant 10 cm on the bench
+        refresh_phase: 0.0       # [s]
+      contact:
+        threshold: 0.0           # [m]
+        hysteresis: 0.0          # [m]

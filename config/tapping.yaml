@@ -1,0 +1,58 @@
+# Tapping robot (Adam's robot, thesis 1.2.3 and chapter 5): body pivoting on its back legs,
+# two front springs, one (double) spinner.  Physical values: thesis Appendix A.2 / A.2.1.
+# SI units.  ROS 2 params file (--ros-args --params-file config/tapping.yaml).
+# Every float is written with a decimal point (ROS types parameters from YAML).
+# Geometry (docs/physics.md): body frame at the back pivot, x forward, z up; centre of mass
+# and spinner pivot at (l_m, h_p + h_m); springs hang from (l_m + l_s, h_m).
+# Variant "thesis_ch2" (set variant: thesis_ch2) swaps h_m and h_p: the values the thesis's
+# chapter 2-3 numbers (35.3 rad/s, eq 3.39) were computed with; see docs/errata.md.
+/**:
+  ros__parameters:
+    robot: tapping               # fixed_pivot | basketball | tapping
+    variant: ""                  # "" = Appendix A.2 as printed; "thesis_ch2" = h_m/h_p swapped
+    g: 9.81                      # [m/s^2] gravity (Appendix A.2)
+    seed: 0                      # sensor-noise random seed
+    spinner:
+      m_p: 0.165934              # [kg] spinner mass (Appendix A.2)
+      l_p: 0.042                 # [m] spinner arm (Appendix A.2)
+      I_p: 0.000461              # [kg m^2] spinner inertia (Appendix A.2 prints kg*m)
+      delta_theta: 0.448571429   # [rad] encoder mounting offset (Appendix A.2)
+    motor:                       # Maxon A-max 32 + GP 32 A 5.8:1 (thesis 5.1)
+      eta: 0.8                   # [-] efficiency (Appendix A.2.1)
+      K_v: 41.46902303           # [rad/(s V)] speed constant (Appendix A.2.1)
+      R_g: 5.8                   # [-] gear ratio (Appendix A.2.1)
+      T_s: 4921.828491           # [rad/(s N m)] speed/torque gradient (A.2.1 prints rad/(m N s))
+      V_b: 11.6                  # [V] battery voltage (Appendix A.2.1)
+    body:
+      m_m: 1.62                  # [kg] body mass (Appendix A.2)
+      I_m: 0.015                 # [kg m^2] body inertia about its centre (A.2 prints kg*m)
+      l_m: 0.3048                # [m] back pivot to centre of mass along the frame (A.2)
+      l_s: 0.0635                # [m] centre of mass to springs along the frame (A.2)
+      h_m: 0.00296               # [m] frame height (A.2; thesis_ch2 variant: 0.10759)
+      h_p: 0.10759               # [m] spinner pivot above the frame (A.2; thesis_ch2: 0.00296)
+      k: 3600.0                  # [N/m] spring rate, both springs (A.2; thesis 5.1 lists 2800)
+      b: 5.0                     # [N s/m] spring damping (Appendix A.2)
+      S_f: 0.087                 # [m] spring free length (A.2; the spring sheet in 5.1 says 127 mm)
+      mu_s: 0.3                  # [-] static friction at the back pivot (A.2, guessed, ch. 8)
+      mu_k: 0.25                 # [-] kinetic friction (A.2, guessed, ch. 8)
+      friction_load: pivot_and_spring  # Coulomb normal load: pivot_and_spring (eq 2.10) | pivot
+      spring_tension: allow      # allow: eq 2.7 as printed; clamp: ground only pushes (>= 0)
+    sensors:
+      encoder:
+        counts_per_rev: 4096     # CALT GHS38-6G1024BML5, 1024 lines, x4 decoding (thesis 5.1)
+        power_up_angle: 0.0      # [rad] encoder angle at power-up
+      ir:                        # Sharp 0A41SK (GP2Y0A41SK0F class), thesis 5.2, eq 5.1
+        b: -0.0073               # [m] true curve: signal = m / (distance - b) ADC counts
+        m: 152.5                 # [count m]
+        min_range: 0.04          # [m]
+        max_range: 0.30          # [m]
+        refresh_hz: 60.0         # [Hz] internal refresh, output held in between
+        adc_bits: 12             # Arduino Due ADC resolution
+        noise_std: 2.0           # [counts] per refresh
+        adc_noise_std: 1.0       # [counts] per ADC read
+        mount_dx: 0.0            # [m] beam along the body's down axis from the spring attachment:
+        mount_dz: 0.0            # [m]   reads the spring length (l_m + l_s) tan(psi) + h_m
+        refresh_phase: 0.0       # [s] time of the first refresh
+      contact:
+        threshold: 0.0           # [m] spring compression that closes the switch
+        hysteresis: 0.0          # [m]
