@@ -30,7 +30,6 @@
     sensors:
       encoder:
         counts_per_rev: 4096     # 1024-line quadrature encoder, x4 decoding (thesis 5.1)
-        power_up_angle: 0.0      # [rad] encoder angle at power-up (counter zero before index)
       ir:                        # Sharp GP2Y0A41SK0F class range finder (thesis 5.2, eq 5.1)
         b: -0.0073               # [m] true curve: signal = m / (distance - b) ADC counts
         m: 152.5                 # [count m] (fit: ~2.6 V at 4 cm, ~0.4 V at 30 cm, 3.3 V ref)

@@ -24,7 +24,6 @@
     sensors:
       encoder:
         counts_per_rev: 4096     # 1024-line quadrature encoder, x4 decoding (thesis 5.1)
-        power_up_angle: 0.0      # [rad] encoder angle at power-up
       ir:                        # not used by the fixed pivot; kept for a uniform sensor set
         b: -0.0073               # [m]
         m: 152.5                 # [count m]

@@ -40,7 +40,6 @@
     sensors:
       encoder:
         counts_per_rev: 4096     # CALT GHS38-6G1024BML5, 1024 lines, x4 decoding (thesis 5.1)
-        power_up_angle: 0.0      # [rad] encoder angle at power-up
       ir:                        # Sharp 0A41SK (GP2Y0A41SK0F class), thesis 5.2, eq 5.1
         b: -0.0073               # [m] true curve: signal = m / (distance - b) ADC counts
         m: 152.5                 # [count m]

@@ -164,6 +164,14 @@ class BasketballModel(RobotModel):
         ay = (self.spring_force(x, mode) - M * p.g - p.mlp * math.cos(th) * w * w) / M
         return p.mlp * math.sin(th) * (ay + p.g)
 
+    def sensor_truth(self, x) -> dict:
+        """True quantities the sensors see: spinner angle, IR beam length [m] (straight down from
+        ``mount_dz`` above ``y_m``), spring compression ``S_f - y_m`` [m]."""
+        ir = self.cfg.sensors.ir
+        y = float(x[0])
+        return {'theta': float(x[1]), 'ir_distance': y + ir.mount_dz,
+                'spring_compression': self.p.S_f - y}
+
     def observables(self, x, mode=None, duty=0.0):
         mode = self.initial_mode(x) if mode is None else mode
         out = self._base_observables(x, mode, duty)

@@ -65,6 +65,12 @@ class FixedPivotModel(RobotModel):
     def _required_torque(self, x, mode):
         return self.p.mlp * self.p.g * math.sin(float(x[0]))
 
+    def sensor_truth(self, x) -> dict:
+        """True quantities the sensors see: spinner angle, IR beam length [m] (a fixed
+        ``mount_dz`` on the bench), spring compression [m] (none: the switch stays open)."""
+        ir = self.cfg.sensors.ir
+        return {'theta': float(x[0]), 'ir_distance': ir.mount_dz, 'spring_compression': -math.inf}
+
     def observables(self, x, mode=(), duty=0.0):
         out = self._base_observables(x, mode, duty)
         th = float(x[0])

@@ -284,18 +284,16 @@ class TappingParams:
 
 
 @dataclass(frozen=True)
-@_checked({'counts_per_rev': lambda n, v: _integer(n, v, 4, 1 << 24),
-           'power_up_angle': _real})
+@_checked({'counts_per_rev': lambda n, v: _integer(n, v, 4, 1 << 24)})
 class EncoderParams:
     """Quadrature encoder on the spinner shaft (thesis 5.1: 1024 lines -> 4096 counts/rev, index).
 
     The encoder reads ``theta_hat = theta - delta_theta`` (``delta_theta`` lives in
-    ``SpinnerParams``).  Until the first index pulse its counter is relative to the angle at
-    power-up; ``power_up_angle`` [rad] is that encoder angle (the simulator start).
+    ``SpinnerParams``); the index pulse marks ``theta_hat = 0``.  Until the first index pulse its
+    counter is relative to the angle at power-up (the simulator's start).
     """
 
     counts_per_rev: int = 4096
-    power_up_angle: float = 0.0
     _prefix = 'sensors.encoder'
 
 
@@ -475,7 +473,6 @@ _DESCRIPTIONS = {
     'body.friction_load': 'Coulomb normal load: pivot_and_spring (eq 2.10) | pivot',
     'body.spring_tension': 'spring-damper force sign: allow (eq 2.4) | clamp (>= 0)',
     'sensors.encoder.counts_per_rev': 'quadrature counts per revolution (4 x lines)',
-    'sensors.encoder.power_up_angle': '[rad] encoder angle theta_hat at power-up',
     'sensors.ir.b': '[m] IR calibration offset b (eq 5.1)',
     'sensors.ir.m': '[count m] IR calibration gain m (eq 5.1)',
     'sensors.ir.min_range': '[m] IR minimum range', 'sensors.ir.max_range': '[m] IR maximum range',

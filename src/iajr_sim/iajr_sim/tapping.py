@@ -391,6 +391,19 @@ class TappingModel(RobotModel):
         MXt, Mpt, ft_wo = T[1], T[4], T[9] - p.C1 * (p.C2 * 0.0 - p.R_g * float(x[5]))
         return MXt * aX + Mpt * ap - ft_wo
 
+    def sensor_truth(self, x) -> dict:
+        """True quantities the sensors see: spinner angle (relative to the body), IR beam length
+        [m] along the body's down axis from ``(d + mount_dx, h_m + mount_dz)`` in the body frame
+        (``mount_dx = mount_dz = 0``: the thesis's spring length ``d tan(psi) + h_m``), spring
+        compression ``S_f - y_P`` [m]."""
+        ir = self.cfg.sensors.ir
+        psi = float(x[1])
+        yP = self.spring_attachment_height(x)
+        cp = math.cos(psi)
+        h_mount = yP + ir.mount_dz * cp + ir.mount_dx * math.sin(psi)
+        return {'theta': float(x[2]), 'ir_distance': h_mount / cp if cp > 1e-9 else math.inf,
+                'spring_compression': self.p.S_f - yP}
+
     def observables(self, x, mode=None, duty=0.0):
         mode = self.initial_mode(x, duty) if mode is None else mode
         out = self._base_observables(x, mode, duty)
