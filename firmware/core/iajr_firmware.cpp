@@ -101,9 +101,6 @@ void Firmware::begin() {
   contact_ = contact_raw_ = hal_.read_contact();
   contact_change_us_ = now;
   state_ = kWaiting;
-  // A lone delimiter ends whatever partial frame the host's decoder holds.
-  const uint8_t zero = 0;
-  if (hal_.serial_tx_free() >= 1) hal_.serial_write(&zero, 1);
   send_hello(0);
   sample_sensors(now);
   next_hello_us_ = now + cfg_.hello_period_us;
@@ -479,11 +476,15 @@ void Firmware::send_hello(uint8_t hello_flags) {
   send(kMsgHello, body, pack(h, body));
 }
 
+// Every frame goes out as 0x00 COBS(...) 0x00: the leading delimiter ends any line noise that
+// came before it, so a frame is never lost to garbage it did not contain (docs/protocol.md s. 3).
 bool Firmware::send(uint8_t type, const uint8_t* body, size_t len) {
-  uint8_t wire[kMaxWireFrame];
-  const size_t n = encode_frame(type, tx_seq_, body, len, wire, sizeof wire);
+  uint8_t wire[kMaxWireFrame + 1];
+  wire[0] = 0x00;
+  const size_t enc = encode_frame(type, tx_seq_, body, len, wire + 1, kMaxWireFrame);
   tx_seq_ = static_cast<uint16_t>(tx_seq_ + 1);  // a dropped frame shows as a gap to the host
-  if (n == 0) return false;
+  if (enc == 0) return false;
+  const size_t n = enc + 1;
   if (hal_.serial_tx_free() < n) {
     ++st_.tx_dropped;
     return false;

@@ -80,7 +80,7 @@ TEST(boot_sends_delimiter_then_hello_announce) {
   uint8_t out[256];
   const size_t n = hal.take_output(out, sizeof out);
   CHECK(n > 2);
-  CHECK_EQ(out[0], 0);  // leading delimiter
+  CHECK_EQ(out[0], 0);  // every frame starts with a delimiter
   iajr::StreamDecoder dec;
   iajr::Frame f, first;
   int ok = 0;
@@ -548,7 +548,7 @@ TEST(garbage_on_the_line_is_counted_and_reported_link_survives) {
 TEST(full_tx_buffer_drops_whole_frames_never_partial_ones) {
   Rig rig;
   rig.handshake();
-  rig.hal.set_tx_capacity(30);  // less than a 40-byte SENSOR frame
+  rig.hal.set_tx_capacity(30);  // less than a 41-byte SENSOR frame
   rig.advance(100000);
   rig.hal.set_tx_capacity(4096);
   rig.advance(100000);

@@ -97,9 +97,10 @@ struct Rig {
   void send_raw(const Bytes& wire) { hal.feed(wire.data(), wire.size()); }
 
   void send(uint8_t type, const uint8_t* body, size_t len, uint8_t version = iajr::kProtocolVersion) {
-    uint8_t wire[iajr::kMaxWireFrame];
-    const size_t n = iajr::encode_frame(type, host_seq++, body, len, wire, sizeof wire, version);
-    hal.feed(wire, n);
+    uint8_t wire[iajr::kMaxWireFrame + 1];
+    wire[0] = 0;  // leading delimiter, as every sender transmits it
+    const size_t n = iajr::encode_frame(type, host_seq++, body, len, wire + 1, iajr::kMaxWireFrame, version);
+    hal.feed(wire, n + 1);
   }
 
   void send_hello(uint8_t version = iajr::kProtocolVersion, uint8_t role = iajr::kRoleHost) {

@@ -16,7 +16,7 @@ Typical host use::
 
     enc = FrameEncoder()
     dec = FrameDecoder()
-    port.write(b"\\x00" + enc.encode(host_hello()))
+    port.write(enc.encode(host_hello()))          # 0x00 + COBS frame + 0x00
     for frame in dec.feed(port.read(4096)):
         if isinstance(frame.message, SensorFrame): ...
     if dec.version_mismatch: raise dec.version_mismatch.error()
@@ -555,7 +555,9 @@ def decode_frame(encoded: bytes) -> Frame:
 
 
 class FrameEncoder:
-    """Numbers outgoing frames with this side's sequence counter (+1 per frame, wraps)."""
+    """Numbers outgoing frames with this side's sequence counter (+1 per frame, wraps) and
+    returns them in transmit form: b"\\x00" + frame, the leading delimiter ending any line noise
+    before it so that the frame survives it (docs/protocol.md s. 3)."""
 
     def __init__(self, first_seq: int = 0):
         self.seq = first_seq & 0xFFFF
@@ -563,7 +565,7 @@ class FrameEncoder:
     def encode(self, message: Message, **kwargs) -> bytes:
         wire = encode_frame(message, self.seq, **kwargs)  # raises before consuming a number
         self.seq = (self.seq + 1) & 0xFFFF
-        return wire
+        return b"\x00" + wire
 
 
 @dataclass
