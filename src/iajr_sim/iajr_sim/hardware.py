@@ -40,12 +40,12 @@ class SimulatedHardware:
     """One simulated robot with its sensors and firmware-like command handling.
 
     ``SimulatedHardware(cfg_or_model, rate_hz=100.0, watchdog_s=0.1, x0=None, t0=0.0,
-    seed=None, max_step=5e-3, **model_options)``; ``seed`` overrides ``cfg.seed``.
+    seed=None, max_step=None, **model_options)``; ``seed`` overrides ``cfg.seed``.
     """
 
     def __init__(self, cfg_or_model, rate_hz: float = FRAME_RATE_HZ,
                  watchdog_s: float = WATCHDOG_S, x0=None, t0: float = 0.0,
-                 seed: Optional[int] = None, max_step: float = 5e-3, **model_options):
+                 seed: Optional[int] = None, max_step: Optional[float] = None, **model_options):
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ValueError(f'rate_hz must be > 0, got {rate_hz!r}')
         if not (math.isfinite(watchdog_s) and watchdog_s > 0.0):

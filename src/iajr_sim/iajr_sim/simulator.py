@@ -60,7 +60,6 @@ __all__ = ['Simulator', 'BatchSimulator', 'Event', 'SimulationError', 'make_mode
            'Trajectory', 'MAX_ZERO_TIME_SWITCHES']
 
 MAX_ZERO_TIME_SWITCHES = 16
-DEFAULT_MAX_STEP = 5e-3        # [s]
 DEFAULT_EVENT_TOL = 1e-10      # [s]
 
 
@@ -118,16 +117,19 @@ def _check_dt(dt) -> float:
 class Simulator:
     """Advance one robot's hybrid dynamics.
 
-    ``Simulator(model_or_config, x0=None, t0=0.0, mode=None, max_step=5e-3, event_tol=1e-10,
-    spinner='free')``: ``x0`` defaults to the model's static equilibrium; ``mode`` (the model's
+    ``Simulator(model_or_config, x0=None, t0=0.0, mode=None, max_step=None, event_tol=1e-10,
+    spinner='free', motor='on')``: ``max_step`` defaults to the model's ``default_max_step``
+    (2.5 ms; tapping robot 1 ms): ``x0`` defaults to the model's static equilibrium; ``mode`` (the model's
     mode tuple) defaults to the mode implied by ``x0``.
     """
 
     def __init__(self, model, x0=None, t0: float = 0.0, mode=None,
-                 max_step: float = DEFAULT_MAX_STEP, event_tol: float = DEFAULT_EVENT_TOL,
+                 max_step: Optional[float] = None, event_tol: float = DEFAULT_EVENT_TOL,
                  **model_options):
         self.model = make_model(model, **model_options)
         m = self.model
+        if max_step is None:
+            max_step = m.default_max_step
         x = m.static_equilibrium() if x0 is None else m.check_state(x0)
         if not (math.isfinite(max_step) and max_step > 0.0):
             raise ValueError(f'max_step must be > 0, got {max_step!r}')
@@ -313,6 +315,14 @@ class Simulator:
             self._x, self._mode, self._t = x_prev, mode_prev, t_prev
             del self.events[n_ev:]
             raise
+        except (ArithmeticError, ValueError) as exc:
+            # math.sin(inf), overflow ...: the state ran away inside the step
+            self._x, self._mode, self._t = x_prev, mode_prev, t_prev
+            del self.events[n_ev:]
+            raise SimulationError(
+                f'{self.model.robot}: state became non-finite between t={t_prev:.6f} s and '
+                f't={t_prev + dt:.6f} s ({exc}); reduce max_step or check the parameters'
+            ) from exc
         if not all(math.isfinite(v) for v in self._x):
             bad = self._x
             self._x, self._mode, self._t = x_prev, mode_prev, t_prev
@@ -349,6 +359,8 @@ class Simulator:
         zero_time = 0
         last_switch_t = None
         t = t0
+        fast = _rk4_held(len(x)) if (const is not None and not self._z) else None
+        d = self._deriv
         while True:
             rem = t_end - t0
             if rem <= 1e-15 * max(1.0, abs(t_end)):
@@ -359,7 +371,7 @@ class Simulator:
                                           else h_max)
             t_sub = t0 + h
             while True:
-                if any(gi < 0.0 for gi in g0):
+                if g0 and min(g0) < 0.0:
                     # guards already violated (input jump, simultaneous events): switch now
                     i = min(range(len(g0)), key=lambda j: g0[j])
                     x, mode = self._switch(t, x, mode, v, i)
@@ -376,10 +388,14 @@ class Simulator:
                 r = t_sub - t
                 if r <= 0.0:
                     break
-                x1, _ = _rk4(f, t, x, f0, r, mode)
-                f1, g1, v1 = f(t_sub, x1, mode)
+                if fast is not None:
+                    x1, f1, g1 = fast(d, t, x, f0, r, mode, const)
+                    v1 = const
+                else:
+                    x1, _ = _rk4(f, t, x, f0, r, mode)
+                    f1, g1, v1 = f(t_sub, x1, mode)
                 nrhs += 4
-                if not any(gi < 0.0 for gi in g1):
+                if not g1 or min(g1) >= 0.0:
                     if len(mode) == 4 and mode[3] > 0.5:
                         self.pivot_lift_time += r
                     t = t_sub
@@ -517,6 +533,41 @@ class Simulator:
         return tau, xe, fe, ge, ve, nrhs
 
 
+_RK4_CACHE: Dict[int, Callable] = {}
+
+
+def _rk4_held(n: int) -> Callable:
+    """RK4 step for a held input, unrolled for ``n`` state components (generated once per
+    ``n``): ``rk(deriv, t, x, k1, h, mode, u) -> (x1, f1, g1)`` with the derivative and guards
+    at the end of the step.  The lean scalar fast path: no per-component loops."""
+    fn = _RK4_CACHE.get(n)
+    if fn is not None:
+        return fn
+    r = range(n)
+    X = ', '.join(f'x{i}' for i in r) + ','
+    A = ', '.join(f'a{i}' for i in r) + ','
+    B = ', '.join(f'b{i}' for i in r) + ','
+    C = ', '.join(f'c{i}' for i in r) + ','
+    E = ', '.join(f'e{i}' for i in r) + ','
+    src = f"""
+def rk(d, t, x, k, h, mode, u):
+    ({X}) = x
+    ({A}) = k
+    hh = 0.5 * h
+    ({B}), _ = d(t + hh, ({', '.join(f'x{i} + hh * a{i}' for i in r)},), mode, u)
+    ({C}), _ = d(t + hh, ({', '.join(f'x{i} + hh * b{i}' for i in r)},), mode, u)
+    ({E}), _ = d(t + h, ({', '.join(f'x{i} + h * c{i}' for i in r)},), mode, u)
+    h6 = h / 6.0
+    x1 = ({', '.join(f'x{i} + h6 * (a{i} + 2.0 * (b{i} + c{i}) + e{i})' for i in r)},)
+    f1, g1 = d(t + h, x1, mode, u)
+    return x1, f1, g1
+"""
+    ns: Dict[str, Any] = {}
+    exec(compile(src, f'<rk4_held_{n}>', 'exec'), ns)
+    fn = _RK4_CACHE[n] = ns['rk']
+    return fn
+
+
 def _rk4(f, t, x, k1, h, mode):
     """One classical RK4 step of the (scalar-tuple) system ``f`` from ``(t, x)`` with
     ``k1 = f(t, x)``; returns ``(x_new, None)``."""
@@ -539,13 +590,13 @@ def _rk4(f, t, x, k1, h, mode):
 class BatchSimulator:
     """Advance N robots of the same kind at once (numpy-vectorised), e.g. a parameter sweep.
 
-    ``BatchSimulator(configs, x0=None, t0=0.0, modes=None, max_step=5e-3, event_tol=1e-10,
-    spinner='free')`` with ``configs`` a sequence of ``RobotConfig`` of one robot type (or of
+    ``BatchSimulator(configs, x0=None, t0=0.0, modes=None, max_step=None, event_tol=1e-10,
+    spinner='free', motor='on')`` with ``configs`` a sequence of ``RobotConfig`` of one robot type (or of
     models).  ``x0``: ``(N, n)`` array (default: each robot's static equilibrium).
     """
 
     def __init__(self, configs: Sequence, x0=None, t0: float = 0.0, modes=None,
-                 max_step: float = DEFAULT_MAX_STEP, event_tol: float = DEFAULT_EVENT_TOL,
+                 max_step: Optional[float] = None, event_tol: float = DEFAULT_EVENT_TOL,
                  **model_options):
         if len(configs) == 0:
             raise ValueError('BatchSimulator needs at least one robot')
@@ -576,7 +627,7 @@ class BatchSimulator:
         nm = len(m0.mode_fields)
         self._mode = tuple(np.array([float(mm[j]) for mm in ms]) for j in range(nm))
         self._t = float(t0)
-        self.max_step = float(max_step)
+        self.max_step = float(m0.default_max_step if max_step is None else max_step)
         self.event_tol = float(event_tol)
         self.events: List[Event] = []
         self.input_faults = np.zeros(self.N, dtype=int)
@@ -663,7 +714,8 @@ class BatchSimulator:
         x_prev, mode_prev = self._x, self._mode
         n_ev = len(self.events)
         try:
-            self._integrate(self._t + dt, f, h_max)
+            with np.errstate(all='ignore'):
+                self._integrate(self._t + dt, f, h_max)
         except SimulationError:
             self._x, self._mode = x_prev, mode_prev
             del self.events[n_ev:]

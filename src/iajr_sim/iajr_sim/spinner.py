@@ -55,6 +55,7 @@ class RobotModel:
     guard_names: Tuple[str, ...] = ()
     event_kinds: Tuple[str, ...] = ()
     spinner_index = 0         # index of theta in q
+    default_max_step = 2.5e-3   # [s] RK4 step the simulator uses unless told otherwise
 
     def __init__(self, cfg: RobotConfig, spinner: str = 'free', motor: str = 'on'):
         if cfg.robot != self.robot:

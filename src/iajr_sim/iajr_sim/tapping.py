@@ -220,6 +220,8 @@ class TappingModel(RobotModel):
     robot = 'tapping'
     coordinate_names = ('X_m', 'psi', 'theta')
     spinner_index = 2
+    # faster dynamics (springs 49 rad/s, spinner up to 80 rad/s) and ill-conditioned slide stops
+    default_max_step = 1e-3
     mode_fields = ('stuck', 'direction', 'contact', 'pivot_lifted')
     guard_names = ('spring', 'friction', 'pivot')
     event_kinds = ('touch_down', 'lift_off', 'stick', 'slip', 'pivot_lift', 'pivot_reload')
