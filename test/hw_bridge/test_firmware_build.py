@@ -6,7 +6,7 @@ import subprocess
 
 import pytest
 
-from conftest import REPO
+from hw_bridge_paths import REPO
 
 FW = REPO / "firmware"
 

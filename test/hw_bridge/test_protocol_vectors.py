@@ -7,7 +7,7 @@ import pytest
 
 from iajr_hw_bridge import protocol as p
 
-from conftest import REPO, VECTORS_PATH
+from hw_bridge_paths import REPO, VECTORS_PATH
 
 MESSAGE_OF_TYPE = {"HELLO": p.Hello, "HEARTBEAT": p.Heartbeat, "SENSOR": p.SensorFrame,
                    "FAULT": p.Fault, "NACK": p.Nack, "PWM": p.PwmCommand}
