@@ -82,6 +82,24 @@ def main():
           f"PWM {len(pwm_wire)} B x 100/s + HEARTBEAT {hb} B x 10/s")
     print(f"  one SENSOR frame on the line: {res['sensor_frame_line_time_ms']:.2f} ms; "
           f"at 115200 baud the downlink would be {100 * res['load_at_115200_device_to_host']:.1f} %")
+    try:
+        from iajr_hw_bridge.firmware_core import FirmwareCore
+        core = FirmwareCore()
+        s = p.HostSession()
+        core.feed(s.start(0))
+        core.advance(1000, 1000)
+        t0 = time.perf_counter()
+        sim_s = 0.0
+        while time.perf_counter() - t0 < args.seconds:
+            core.feed(s.command(10.0) + s.poll(int(sim_s * 1e6)))
+            core.advance(10_000, 1000)          # 10 ms of loop() at 1 kHz
+            s.receive(core.read(), int(sim_s * 1e6))
+            sim_s += 0.01
+        res["firmware_core_realtime_factor"] = sim_s / (time.perf_counter() - t0)
+        print(f"Firmware core, host build via ctypes, loop() at 1 kHz with 100 Hz traffic: "
+              f"{res['firmware_core_realtime_factor']:,.0f} x real time")
+    except Exception as e:  # the library needs make + g++
+        print(f"(firmware core speed not measured: {e})")
     if args.json:
         Path(args.json).write_text(json.dumps(res, indent=1))
 

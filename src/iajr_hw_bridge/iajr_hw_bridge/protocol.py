@@ -40,6 +40,7 @@ __all__ = [
     "encode_frame", "encode_raw", "decode_frame", "FrameError", "FrameEncoder", "FrameDecoder",
     "DecoderStats", "VersionMismatch", "ProtocolVersionError", "CommandRejected",
     "validate_duty", "pwm_command", "host_hello", "heartbeat_rtt_us", "MicrosUnwrapper",
+    "HostSession",
 ]
 
 # ----------------------------------------------------------------------------- constants
@@ -691,3 +692,123 @@ class MicrosUnwrapper:
             self._offset += 1 << 32
         self._last = t_us
         return self._offset + t_us
+
+
+# ----------------------------------------------------------------------------- host session
+class HostSession:
+    """The host's side of a session (docs/protocol.md s. 5, 9), without any I/O: give it the
+    bytes read from the port and the time, write out what it returns. The bridge node's reader
+    thread wraps one of these per connection; tests drive it against the firmware core.
+
+        s = HostSession()
+        port.write(s.start(now_us()))
+        frames, reply = s.receive(port.read(4096), now_us()); port.write(reply)
+        port.write(s.poll(now_us()))           # HELLO retries / heartbeats, when due
+        port.write(s.command(duty))            # raises CommandRejected for NaN/inf/out of range
+
+    Times are host microseconds (any monotonic origin, e.g. time.monotonic_ns() // 1000).
+    """
+
+    HELLO_RETRY_US = 200_000
+
+    def __init__(self, name: str = "iajr-hst", fw_version: Tuple[int, int, int] = (0, 1, 0),
+                 heartbeat_period_us: int = HOST_HEARTBEAT_PERIOD_US,
+                 expected_counts_per_rev: Optional[int] = None):
+        self.hello = host_hello(name, fw_version)
+        self.heartbeat_period_us = heartbeat_period_us
+        self.expected_counts_per_rev = expected_counts_per_rev
+        self.start(0)
+
+    def start(self, now_us: int) -> bytes:
+        """(Re)start on a freshly opened port: new encoder and decoder, HELLO to send."""
+        self.encoder = FrameEncoder()
+        self.decoder = FrameDecoder()
+        self.linked = False
+        self.device_hello: Optional[Hello] = None
+        self.error: Optional[ProtocolVersionError] = None
+        self.last_rx_us: Optional[int] = None
+        self.last_sensor_us: Optional[int] = None
+        self.rtt_us: Optional[int] = None
+        self.sessions = 0
+        self.device_time = MicrosUnwrapper()
+        self._next_hb = now_us + self.heartbeat_period_us
+        return self._hello(now_us)
+
+    def _hello(self, now_us: int) -> bytes:
+        self._last_hello = now_us
+        self._next_hello = now_us + self.HELLO_RETRY_US
+        return self.encoder.encode(self.hello)
+
+    def receive(self, data: bytes, now_us: int) -> Tuple[List[Frame], bytes]:
+        """Decode `data`; returns the frames for the application and the bytes to send back."""
+        out = b""
+        frames = self.decoder.feed(data)
+        for f in frames:
+            self.last_rx_us = now_us
+            m = f.message
+            if isinstance(m, Hello):
+                if m.role != Role.DEVICE:
+                    continue
+                if m.is_reply:
+                    self.linked = True
+                    self.sessions += 1
+                    self.device_hello = m
+                    self.device_time.reset()
+                elif not m.is_refused:      # the device waits for a host: answer it,
+                    self.linked = False     # unless our last HELLO is still on its way
+                    self.device_hello = m
+                    if now_us - self._last_hello >= self.HELLO_RETRY_US:
+                        out += self._hello(now_us)
+            elif isinstance(m, Heartbeat) and m.is_echo:
+                self.rtt_us = heartbeat_rtt_us(now_us & 0xFFFFFFFF, m)
+            elif isinstance(m, SensorFrame):
+                self.last_sensor_us = now_us
+        if self.decoder.version_mismatch is not None and self.error is None:
+            self.error = self.decoder.version_mismatch.error()
+            self.linked = False
+        return frames, out
+
+    def poll(self, now_us: int) -> bytes:
+        """Bytes due now: a HELLO retry while not linked, the heartbeat while linked."""
+        if self.error is not None:
+            return b""                      # keep quiet: no session with a mismatched device
+        if not self.linked:
+            return self._hello(now_us) if now_us >= self._next_hello else b""
+        if now_us >= self._next_hb:
+            self._next_hb = now_us + self.heartbeat_period_us
+            return self.encoder.encode(Heartbeat(t_us=now_us & 0xFFFFFFFF))
+        return b""
+
+    def command(self, duty) -> bytes:
+        """A validated PWM command (CommandRejected for NaN/inf/out of range); b"" if no session."""
+        cmd = pwm_command(duty)
+        return self.encoder.encode(cmd) if self.linked else b""
+
+    @property
+    def counts_per_rev_mismatch(self) -> bool:
+        return (self.expected_counts_per_rev is not None and self.device_hello is not None
+                and self.device_hello.counts_per_rev != self.expected_counts_per_rev)
+
+    def diagnostics(self, now_us: int) -> Dict[str, object]:
+        """Link health for /diagnostics (values as plain numbers/strings)."""
+        s = self.decoder.stats
+        age = None if self.last_rx_us is None else (now_us - self.last_rx_us) / 1e6
+        d: Dict[str, object] = {
+            "linked": self.linked, "frames_good": s.frames_good, "frames_bad": s.frames_bad,
+            "seq_drops": s.seq_drops, "seq_reorders": s.seq_reorders, "bytes_in": s.bytes_in,
+            "last_seen_age_s": age,
+            "rtt_ms": None if self.rtt_us is None else self.rtt_us / 1000.0,
+            "sessions": self.sessions,
+        }
+        d.update({f"bad_{v.value}": n for v, n in s.by_verdict.items()})
+        if self.device_hello is not None:
+            h = self.device_hello
+            d.update({"device": h.name, "firmware": h.fw_version_str,
+                      "device_reset_cause": h.reset_cause_name,
+                      "counts_per_rev": h.counts_per_rev})
+        if self.counts_per_rev_mismatch:
+            d["counts_per_rev_mismatch"] = (f"device {self.device_hello.counts_per_rev}, "
+                                            f"configured {self.expected_counts_per_rev}")
+        if self.error is not None:
+            d["error"] = str(self.error)
+        return d
