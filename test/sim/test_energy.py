@@ -12,7 +12,7 @@ from iajr_sim.params import default_config
 from iajr_sim.simulator import Simulator
 
 T_END = 10.0
-MAX_STEP = 5e-4
+MAX_STEP = 1e-3
 
 
 def _run(sim, T=T_END, dt=0.01):

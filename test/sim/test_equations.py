@@ -201,3 +201,53 @@ def test_tapping_equilibrium_torque_balance():
     yP = d * math.sin(psi) + b.h_m * math.cos(psi)
     assert W * a == pytest.approx(b.k * (b.S_f - yP) * xP, rel=1e-10)
     assert 0.2 < psi < 0.23   # nose up on 8.7 cm springs with a 3 mm frame height (Appendix)
+
+
+def test_eq_2_15_change_of_variables_holds():
+    """Thesis eq 2.15 (centre-of-mass form, used by the spring compensator of eqs 3.33-3.37)
+    agrees with the model: y_g'' = -g + S_c F1 / M^2 and its theta'' expression."""
+    cfg = default_config('basketball').replace(**{'spinner.I_p': 0.0004})
+    m = BasketballModel(cfg)
+    p = m.p
+    M = p.m_m + p.m_p
+    y0 = p.S_f - p.g * M / p.k
+    for i in range(20):
+        y, th, vy, w = RNG.normal(size=4) * [0.02, 2.0, 0.5, 20.0] + [0.11, 0, 0, 0]
+        c = float(i % 2)
+        u = RNG.uniform(-100, 100)
+        tau = p.C1 * (p.C2 * u - p.R_g * w)
+        ay, ath = m.deriv([y, th, vy, w], (c,), u)[2:]
+        yg = y - y0 - p.mlp * math.cos(th) / M                    # eq 2.11
+        vg = p.mlp * math.sin(th) * w / M + vy                     # eq 2.13
+        ag = p.mlp * (math.cos(th) * w * w + math.sin(th) * ath) / M + ay   # eq 2.14
+        F1 = M * (p.g * M - p.k * yg - p.b * vg) + p.mlp * (-p.k * math.cos(th)
+                                                            + p.b * math.sin(th) * w)
+        I2 = 2 * M / (2 * p.m_m * (p.I_p + p.l_p ** 2 * p.m_p)
+                      + p.m_p * (2 * p.I_p + p.l_p ** 2 * p.m_p)
+                      + p.l_p ** 2 * p.m_p ** 2 * math.cos(2 * th))
+        assert ag == pytest.approx(-p.g + c * F1 / M ** 2, rel=1e-9, abs=1e-9)
+        assert ath == pytest.approx(I2 * (tau + p.l_p ** 2 * p.m_p ** 2 * math.sin(2 * th) * w * w
+                                          / (2 * M) - c * p.mlp * F1 * math.sin(th) / M ** 2),
+                                    rel=1e-9, abs=1e-7)
+
+
+def test_eq_2_2_reaction_force_corrected():
+    """The spinner's vertical pull on the body, from the model's main-mass equation, is
+    R_y = -m_p (g + y'' + l_p (cos th th'^2 + sin th th'')) (plain y'', ERRATA on eq 2.2), not
+    the printed ... + Cos[2 th] y'' ..."""
+    cfg = default_config('basketball')
+    m = BasketballModel(cfg)
+    p = m.p
+    worst_printed = 0.0
+    for _ in range(20):
+        x = RNG.normal(size=4) * [0.02, 2.0, 0.5, 20.0] + [0.11, 0, 0, 0]
+        y, th, vy, w = x
+        ay, ath = m.deriv(x, (1.0,), 30.0)[2:]
+        Fs = p.k * (p.S_f - y) - p.b * vy
+        Ry_model = p.m_m * ay - Fs + p.m_m * p.g          # main mass: m_m y'' = F_s - m_m g + R_y
+        Ry = -p.m_p * (p.g + ay + p.l_p * (math.cos(th) * w * w + math.sin(th) * ath))
+        Ry_printed = -p.m_p * (p.g + p.l_p * math.cos(th) * w * w + math.cos(2 * th) * ay
+                               + p.l_p * math.sin(th) * ath)
+        assert Ry_model == pytest.approx(Ry, rel=1e-9, abs=1e-9)
+        worst_printed = max(worst_printed, abs(Ry_model - Ry_printed))
+    assert worst_printed > 1.0          # the printed form is off by newtons
