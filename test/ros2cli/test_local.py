@@ -65,51 +65,51 @@ def fake_prefix(tmp_path):
 
 
 # --------------------------------------------------------------------------- help, usage
-def test_help_says_it_is_the_iajr_subset(ros2):
-    for args in ([], ['-h'], ['--help']):
-        p = ros2(*args)
+def test_help_says_it_is_the_iajr_subset(ros2_all):
+    *tops, topic = ros2_all([], ['-h'], ['--help'], ['topic'])
+    for p in tops:
         assert p.popen.returncode == 0, p.stderr
         assert 'iajr compatible subset of ros2cli' in p.stdout
         for command in ('interface', 'node', 'pkg', 'run', 'topic'):
             assert f'\n  {command}' in p.stdout
-    topic = ros2('topic')
     assert topic.popen.returncode == 0
     assert topic.stdout.startswith('usage: ros2 topic')
     for verb in ('echo', 'hz', 'info', 'list', 'pub'):
         assert f'\n  {verb} ' in topic.stdout
 
 
-def test_usage_errors_exit_2(ros2):
-    p = ros2('topic', 'echo')
-    assert p.popen.returncode == 2
-    assert 'the following arguments are required: topic_name' in p.stderr
-    assert ros2('topic', 'hz', '/x', '--window', '0').popen.returncode == 2
-    assert ros2('nosuchcommand').popen.returncode == 2
-    p = ros2('topic', 'pub', '/x', 'std_msgs/msg/String', '--once', '--times', '3')
-    assert p.popen.returncode == 2 and 'not allowed with argument' in p.stderr
+def test_usage_errors_exit_2(ros2_all):
+    missing, window, command, exclusive = ros2_all(
+        ['topic', 'echo'], ['topic', 'hz', '/x', '--window', '0'], ['nosuchcommand'],
+        ['topic', 'pub', '/x', 'std_msgs/msg/String', '--once', '--times', '3'])
+    assert missing.popen.returncode == 2
+    assert 'the following arguments are required: topic_name' in missing.stderr
+    assert (window.popen.returncode, command.popen.returncode) == (2, 2)
+    assert exclusive.popen.returncode == 2 and 'not allowed with argument' in exclusive.stderr
 
 
 # --------------------------------------------------------------------------- pkg
-def test_pkg_executables(ros2, fake_prefix):
+def test_pkg_executables(ros2_all, fake_prefix):
     prefix, env = fake_prefix
-    p = ros2('pkg', 'executables', 'fakepkg', env=env)
-    assert p.popen.returncode == 0, p.stderr
+    one, full, empty, missing, every, pkg_prefix, pkg_list = ros2_all(
+        ['pkg', 'executables', 'fakepkg'], ['pkg', 'executables', 'fakepkg', '--full-path'],
+        ['pkg', 'executables', 'emptypkg'], ['pkg', 'executables', 'nosuchpkg'],
+        ['pkg', 'executables'], ['pkg', 'prefix', 'fakepkg'], ['pkg', 'list'], env=env)
+    assert one.popen.returncode == 0, one.stderr
     # Sorted by full path: lib/fakepkg/sub/dup comes before lib/fakepkg/traps.
-    assert p.stdout.splitlines() == [
+    assert one.stdout.splitlines() == [
         'fakepkg die_by', 'fakepkg dup', 'fakepkg echo_args', 'fakepkg exit_with',
         'fakepkg dup', 'fakepkg traps']
-    p = ros2('pkg', 'executables', 'fakepkg', '--full-path', env=env)
     lib = prefix / 'lib' / 'fakepkg'
-    assert p.stdout.splitlines() == sorted(
+    assert full.stdout.splitlines() == sorted(
         [str(lib / n) for n in ('die_by', 'dup', 'echo_args', 'exit_with', 'traps')]
         + [str(lib / 'sub' / 'dup')])
-    assert ros2('pkg', 'executables', 'emptypkg', env=env).stdout == ''
-    p = ros2('pkg', 'executables', 'nosuchpkg', env=env)
-    assert (p.popen.returncode, p.stderr) == (1, "Package 'nosuchpkg' not found\n")
-    every = ros2('pkg', 'executables', env=env).stdout.splitlines()
-    assert 'fakepkg traps' in every and every == sorted(every, key=lambda l: l.split()[0])
-    assert ros2('pkg', 'prefix', 'fakepkg', env=env).stdout == f'{prefix}\n'
-    assert 'fakepkg' in ros2('pkg', 'list', env=env).stdout.splitlines()
+    assert (empty.popen.returncode, empty.stdout) == (0, '')
+    assert (missing.popen.returncode, missing.stderr) == (1, "Package 'nosuchpkg' not found\n")
+    lines = every.stdout.splitlines()
+    assert 'fakepkg traps' in lines and lines == sorted(lines, key=lambda ln: ln.split()[0])
+    assert pkg_prefix.stdout == f'{prefix}\n'
+    assert 'fakepkg' in pkg_list.stdout.splitlines()
 
 
 # --------------------------------------------------------------------------- run
@@ -129,32 +129,34 @@ def test_run_prefix_command(ros2, fake_prefix):
     assert p.stdout.strip() == repr([str(prefix / 'lib' / 'fakepkg' / 'echo_args'), 'x'])
 
 
-def test_run_lookup_errors(ros2, fake_prefix):
+def test_run_lookup_errors(ros2_all, fake_prefix):
     prefix, env = fake_prefix
-    p = ros2('run', 'nosuchpkg', 'x', env=env)
-    assert (p.popen.returncode, p.stdout, p.stderr) == (1, '', "Package 'nosuchpkg' not found\n")
-    for exe in ('nosuchexe', 'secret', 'notexec'):
-        p = ros2('run', 'fakepkg', exe, env=env)
-        assert (p.popen.returncode, p.stderr) == (1, 'No executable found\n'), exe
-    assert ros2('run', 'emptypkg', 'x', env=env).stderr == 'No executable found\n'
-    p = ros2('run', 'fakepkg', 'dup', env=env)
+    nopkg, noexe, hidden, notexec, empty, dup = ros2_all(
+        ['run', 'nosuchpkg', 'x'], ['run', 'fakepkg', 'nosuchexe'], ['run', 'fakepkg', 'secret'],
+        ['run', 'fakepkg', 'notexec'], ['run', 'emptypkg', 'x'], ['run', 'fakepkg', 'dup'],
+        env=env)
+    assert (nopkg.popen.returncode, nopkg.stdout, nopkg.stderr) == (
+        1, '', "Package 'nosuchpkg' not found\n")
+    for p in (noexe, hidden, notexec, empty):
+        assert (p.popen.returncode, p.stderr) == (1, 'No executable found\n'), p.cmd
     lib = prefix / 'lib' / 'fakepkg'
-    assert p.popen.returncode == 1
-    assert p.stderr == f'Multiple executables found:\n- {lib / "dup"}\n- {lib / "sub" / "dup"}\n'
+    assert dup.popen.returncode == 1
+    assert dup.stderr == f'Multiple executables found:\n- {lib / "dup"}\n- {lib / "sub" / "dup"}\n'
 
 
-def test_run_exit_codes(ros2, fake_prefix):
+def test_run_exit_codes(ros2_all, fake_prefix):
     _, env = fake_prefix
-    p = ros2('run', 'fakepkg', 'exit_with', '0', env=env)
-    assert (p.popen.returncode, p.stdout) == (0, '')
-    p = ros2('run', 'fakepkg', 'exit_with', '3', env=env)
-    assert (p.popen.returncode, p.stdout) == (3, '[ros2run]: Process exited with failure 3\n')
-    p = ros2('run', 'fakepkg', 'die_by', str(int(signal.SIGKILL)), env=env)
-    assert p.popen.returncode == 256 - signal.SIGKILL
-    assert p.stdout == f'[ros2run]: {signal.strsignal(signal.SIGKILL)}\n'
-    p = ros2('run', 'fakepkg', 'die_by', str(int(signal.SIGINT)), env=env)
-    assert p.popen.returncode == 256 - signal.SIGINT
-    assert p.stdout == '[ros2run]: Interrupt\n'
+    ok, three, killed, interrupted = ros2_all(
+        ['run', 'fakepkg', 'exit_with', '0'], ['run', 'fakepkg', 'exit_with', '3'],
+        ['run', 'fakepkg', 'die_by', str(int(signal.SIGKILL))],
+        ['run', 'fakepkg', 'die_by', str(int(signal.SIGINT))], env=env)
+    assert (ok.popen.returncode, ok.stdout) == (0, '')
+    assert (three.popen.returncode, three.stdout) == (
+        3, '[ros2run]: Process exited with failure 3\n')
+    assert killed.popen.returncode == 256 - signal.SIGKILL
+    assert killed.stdout == f'[ros2run]: {signal.strsignal(signal.SIGKILL)}\n'
+    assert interrupted.popen.returncode == 256 - signal.SIGINT
+    assert interrupted.stdout == '[ros2run]: Interrupt\n'
 
 
 @pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])
@@ -184,33 +186,31 @@ def test_interface_show_expands_nested_types(ros2):
     assert lines[i + 3:] == header_lines[header_lines.index('builtin_interfaces/Time stamp') + 1:]
 
 
-def test_interface_show_no_comments_and_srv(ros2):
-    p = ros2('interface', 'show', 'sensor_msgs/msg/Range', '--no-comments')
-    assert p.popen.returncode == 0, p.stderr
-    assert p.stdout.splitlines() == [
+def test_interface_show_no_comments_srv_and_errors(ros2_all):
+    rng, srv_bare, srv, two_parts, nopkg, nomsg = ros2_all(
+        ['interface', 'show', 'sensor_msgs/msg/Range', '--no-comments'],
+        ['interface', 'show', 'std_srvs/srv/SetBool', '--no-comments'],
+        ['interface', 'show', 'std_srvs/srv/SetBool'],
+        ['interface', 'show', 'std_msgs/String'],
+        ['interface', 'show', 'nosuchpkg/msg/X'],
+        ['interface', 'show', 'std_msgs/msg/NoSuch'])
+    assert rng.popen.returncode == 0, rng.stderr
+    assert rng.stdout.splitlines() == [
         'std_msgs/Header header', '\tbuiltin_interfaces/Time stamp', '\t\tint32 sec',
         '\t\tuint32 nanosec', '\tstring frame_id', 'uint8 ULTRASOUND=0', 'uint8 INFRARED=1',
         'uint8 radiation_type', 'float32 field_of_view', 'float32 min_range',
         'float32 max_range', 'float32 range', 'float32 variance']
-    p = ros2('interface', 'show', 'std_srvs/srv/SetBool', '--no-comments')
-    assert p.stdout.splitlines() == ['bool data', '---', 'bool success', 'string message']
-    p = ros2('interface', 'show', 'std_srvs/srv/SetBool')
-    assert p.stdout.splitlines() == [
+    assert srv_bare.stdout.splitlines() == ['bool data', '---', 'bool success', 'string message']
+    assert srv.stdout.splitlines() == [
         'bool data # e.g. for hardware enabling / disabling', '---',
         'bool success   # indicate successful run of triggered service',
         'string message # informational, e.g. for error messages']
-
-
-def test_interface_show_errors(ros2):
-    p = ros2('interface', 'show', 'std_msgs/String')
-    assert (p.popen.returncode, p.stderr) == (
+    assert (two_parts.popen.returncode, two_parts.stderr) == (
         1, "Invalid name 'std_msgs/String'. Expected three parts separated by '/'\n")
-    p = ros2('interface', 'show', 'nosuchpkg/msg/X')
-    assert (p.popen.returncode, p.stderr) == (1, "Unknown package 'nosuchpkg'\n")
-    p = ros2('interface', 'show', 'std_msgs/msg/NoSuch')
-    assert p.popen.returncode == 1
-    assert p.stderr.startswith("Could not find the interface '") and \
-        p.stderr.endswith("share/std_msgs/msg/NoSuch.msg'\n")
+    assert (nopkg.popen.returncode, nopkg.stderr) == (1, "Unknown package 'nosuchpkg'\n")
+    assert nomsg.popen.returncode == 1
+    assert nomsg.stderr.startswith("Could not find the interface '") and \
+        nomsg.stderr.endswith("share/std_msgs/msg/NoSuch.msg'\n")
 
 
 # --------------------------------------------------------------------------- stepping aside
@@ -287,3 +287,37 @@ def test_console_script_is_ours_if_installed():
     with open(venv_ros2, 'rb') as f:
         assert b'iajr_ros2cli' in f.read(4096)
     assert CLI[1:] == ['-m', 'iajr_ros2cli']
+
+
+def test_build_backend_writes_an_installable_wheel(tmp_path):
+    """tools/ros2cli/_build_backend.py (used when setuptools cannot build wheels)."""
+    import base64
+    import hashlib
+    import importlib.util
+    import zipfile
+    from conftest import CLI_SRC
+    spec = importlib.util.spec_from_file_location(
+        '_iajr_backend_under_test', os.path.join(CLI_SRC, '_build_backend.py'))
+    backend = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(backend)
+    if not hasattr(backend, '_package_files'):
+        pytest.skip('setuptools with wheel present: the backend delegates to setuptools')
+    name = backend.build_wheel(str(tmp_path))
+    assert name == 'iajr_ros2cli-0.1.0-py3-none-any.whl'
+    with zipfile.ZipFile(tmp_path / name) as whl:
+        names = set(whl.namelist())
+        modules = {f'iajr_ros2cli/{m}' for m in os.listdir(os.path.join(CLI_SRC, 'iajr_ros2cli'))
+                   if m.endswith('.py')}
+        assert modules <= names
+        info = 'iajr_ros2cli-0.1.0.dist-info/'
+        assert whl.read(info + 'entry_points.txt').decode() == \
+            '[console_scripts]\nros2 = iajr_ros2cli.cli:main\n'
+        assert b'Name: iajr-ros2cli\nVersion: 0.1.0\n' in whl.read(info + 'METADATA')
+        for line in whl.read(info + 'RECORD').decode().splitlines():
+            path, digest, size = line.split(',')
+            if path == info + 'RECORD':
+                continue
+            data = whl.read(path)
+            assert int(size) == len(data)
+            assert digest == 'sha256=' + base64.urlsafe_b64encode(
+                hashlib.sha256(data).digest()).rstrip(b'=').decode()

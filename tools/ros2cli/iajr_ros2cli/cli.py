@@ -142,6 +142,12 @@ def _run(argv):
         return 15
     except RuntimeError as e:
         return str(e)
+    except Exception as e:
+        # A bad topic or node name (rclpy's NameValidationException) is the user's error:
+        # say what is wrong instead of a traceback.
+        if type(e).__module__ == 'rclpy.exceptions':
+            return str(e)
+        raise
 
 
 def main(argv=None):

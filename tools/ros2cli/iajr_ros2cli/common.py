@@ -188,6 +188,9 @@ class CliNode:
         from rclpy.parameter import Parameter
         from rclpy.signals import SignalHandlerOptions
 
+        if node_name is not None:
+            from rclpy.validate_node_name import validate_node_name
+            validate_node_name(node_name)  # InvalidNodeNameException: reported, exit 1
         self._rclpy = rclpy
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)

@@ -261,6 +261,7 @@ def _message_lost(status):
 def _echo(args):
     echo = _Echo(args)
     with CliNode(args) as cli:
+        _expand(cli.node, args.topic_name)  # a clear error for an invalid name
         if args.message_type is None:
             msg_type = get_msg_class(cli, args.topic_name, include_hidden_topics=True)
         else:
@@ -357,6 +358,7 @@ def _hz(args):
     from rclpy.qos import qos_profile_sensor_data
     filter_fn = _make_filter(args.filter_expr) if args.filter_expr else None
     with CliNode(args) as cli:
+        _expand(cli.node, args.topic_name)
         msg_class = get_msg_class(cli, args.topic_name, blocking=True,
                                   include_hidden_topics=True)
         if msg_class is None:
