@@ -10,7 +10,6 @@ PYTHONPATH), not whatever .venv/bin/ros2 was last installed.
 """
 
 import os
-import queue
 import random
 import re
 import signal
