@@ -40,7 +40,7 @@ def omega_d(t):
 
 def single(cfg, repeats=3):
     a2, a3 = _gains(cfg)
-    i_th, i_w = (1, 3) if cfg.robot == 'basketball' else ((2, 5) if cfg.robot == 'tapping' else (0, 1))
+    i_th, i_w = {'basketball': (1, 3), 'tapping': (2, 5), 'fixed_pivot': (0, 1)}[cfg.robot]
     best = math.inf
     for _ in range(repeats):
         sim = Simulator(cfg)

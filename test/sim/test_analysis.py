@@ -1,7 +1,5 @@
 """Chapter-2 closed forms against the thesis's numbers, and the simulated steady state against
 eq 2.24 (issue 3, 'Done when')."""
-import math
-
 import numpy as np
 import pytest
 

@@ -6,7 +6,6 @@ is the excitation energy, not an arbitrary potential offset)."""
 from collections import Counter
 
 import numpy as np
-import pytest
 
 from iajr_sim.params import default_config
 from iajr_sim.simulator import Simulator
@@ -49,9 +48,8 @@ def test_basketball_energy_decays_with_damping():
 
 
 def test_tapping_energy_stuck_across_spring_switches():
-    cfg = default_config('tapping').replace(**{'body.b': 0.0, 'body.mu_s': 50.0,
-                                               'body.mu_k': 50.0})
-    sim = Simulator(cfg, motor='off', max_step=MAX_STEP)
+    cfg = default_config('tapping').replace(**{'body.b': 0.0})
+    sim = Simulator(cfg, motor='off', max_step=MAX_STEP, back_pivot='pinned')
     x = sim.x
     x[4], x[5] = -1.0, 40.0
     sim.set_state(x)

@@ -140,3 +140,28 @@ def test_chattering_raises_instead_of_looping():
         sim2.step(1.0, 0.0)
     m.transition = orig
     assert sim2.t == 0.0       # state restored
+
+
+def test_inconsistent_friction_raises_instead_of_hanging():
+    """Regression: mu = 100 makes sliding inconsistent (Painleve-like) at this state; the
+    simulator used to flip stick/slip forever.  Now it reports the situation."""
+    cfg = default_config('tapping', 'thesis_ch2').replace(**{'body.mu_s': 100.0,
+                                                             'body.mu_k': 100.0})
+    sim = Simulator(cfg, spinner='constant_speed')
+    x = sim.x
+    x[5] = 36.5
+    sim.set_state(x)
+    with pytest.raises(SimulationError, match='friction'):
+        for _ in range(20):
+            sim.step(0.05, 0.0)
+    assert np.all(np.isfinite(sim.x)) and sim.t < 1.0
+
+
+def test_pinned_back_pivot_never_slides():
+    sim = Simulator(default_config('tapping'), back_pivot='pinned')
+    sim.step(2.0, 100.0)
+    assert sim.x[0] == 0.0 and sim.x[3] == 0.0
+    assert not [e for e in sim.events if e.kind in ('slip', 'stick')]
+    assert [e for e in sim.events if e.kind == 'lift_off']
+    with pytest.raises(ValueError, match='pinned'):
+        Simulator(default_config('tapping'), x0=[0, 0.2, -0.2, 0.1, 0, 0], back_pivot='pinned')

@@ -18,7 +18,8 @@ Lagrangian (``M = m_m + m_p``, ``I* = I_p + m_p l_p^2``)::
 
 gives (derived symbolically in ``derivation.py``; a test checks this module against it)::
 
-    M y_m''  + m_p l_p sin(theta) theta'' = S_c (k (S_f - y_m) - b y_m') - M g - m_p l_p cos(theta) theta'^2
+    M y_m''  + m_p l_p sin(theta) theta''
+        = S_c (k (S_f - y_m) - b y_m') - M g - m_p l_p cos(theta) theta'^2
     m_p l_p sin(theta) y_m'' + I* theta'' = tau - m_p g l_p sin(theta)
 
 Errata confirmed by this derivation: eq 2.4 writes the spring force ``k y_m`` (it is

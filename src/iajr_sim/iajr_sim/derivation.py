@@ -13,7 +13,7 @@ import).
 from __future__ import annotations
 
 import functools
-from typing import Dict, List, Tuple
+from typing import List, Tuple
 
 import sympy as sp
 

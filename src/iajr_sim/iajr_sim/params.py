@@ -46,7 +46,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass, field
-from typing import Any, Dict, Iterable, List, Mapping, Optional, Tuple
+from typing import Any, Dict, Iterable, List, Mapping, Optional
 
 __all__ = [
     'ParameterError', 'SpinnerParams', 'MotorParams', 'BasketballParams', 'TappingParams',
@@ -162,7 +162,7 @@ class SpinnerParams:
     m_p: float      # [kg] spinner mass
     l_p: float      # [m] pivot to spinner centre of mass
     I_p: float      # [kg m^2] spinner inertia about its own centre of mass
-    delta_theta: float = 0.0   # [rad] encoder mounting offset: theta = theta_hat + delta_theta (eq 3.2)
+    delta_theta: float = 0.0   # [rad] encoder offset: theta = theta_hat + delta_theta (eq 3.2)
     _prefix = 'spinner'
 
     @property
@@ -243,7 +243,8 @@ class BasketballParams:
 
 def _check_tapping(self, prefix):
     if self.mu_k > self.mu_s:
-        _fail(f'{prefix}.mu_k', f'kinetic friction mu_k={self.mu_k} exceeds static mu_s={self.mu_s}')
+        _fail(f'{prefix}.mu_k',
+              f'kinetic friction mu_k={self.mu_k} exceeds static mu_s={self.mu_s}')
 
 
 @dataclass(frozen=True)
@@ -299,9 +300,11 @@ class EncoderParams:
 
 def _check_ir(self, prefix):
     if not self.max_range > self.min_range:
-        _fail(f'{prefix}.max_range', f'must exceed min_range={self.min_range}, got {self.max_range}')
+        _fail(f'{prefix}.max_range',
+              f'must exceed min_range={self.min_range}, got {self.max_range}')
     if not self.b < self.min_range:
-        _fail(f'{prefix}.b', f'calibration offset b={self.b} must be below min_range={self.min_range}'
+        _fail(f'{prefix}.b',
+              f'calibration offset b={self.b} must be below min_range={self.min_range}'
               ' (signal = m/(distance - b) must stay finite and positive in range)')
     full = (1 << self.adc_bits) - 1
     if self.m / (self.min_range - self.b) > full:

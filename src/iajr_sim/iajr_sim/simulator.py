@@ -60,6 +60,8 @@ __all__ = ['Simulator', 'BatchSimulator', 'Event', 'SimulationError', 'make_mode
            'Trajectory', 'MAX_ZERO_TIME_SWITCHES']
 
 MAX_ZERO_TIME_SWITCHES = 16
+CHATTER_WINDOW = 1e-6          # [s]
+CHATTER_WINDOW_COUNT = 64
 DEFAULT_EVENT_TOL = 1e-10      # [s]
 
 
@@ -119,8 +121,8 @@ class Simulator:
 
     ``Simulator(model_or_config, x0=None, t0=0.0, mode=None, max_step=None, event_tol=1e-10,
     spinner='free', motor='on')``: ``max_step`` defaults to the model's ``default_max_step``
-    (2.5 ms; tapping robot 1 ms): ``x0`` defaults to the model's static equilibrium; ``mode`` (the model's
-    mode tuple) defaults to the mode implied by ``x0``.
+    (2.5 ms; tapping robot 1 ms); ``x0`` defaults to the model's static equilibrium; ``mode``
+    (the model's mode tuple) defaults to the mode implied by ``x0``.
     """
 
     def __init__(self, model, x0=None, t0: float = 0.0, mode=None,
@@ -149,6 +151,7 @@ class Simulator:
         self.n_rhs = 0
         self._controller = None
         self._z: tuple = ()
+        self._recent: List[float] = []
         self._h_stab = self._stability_step(lambda t, x, mode: 0.0)   # held input
 
     # ---- properties ---------------------------------------------------------------------
@@ -377,11 +380,7 @@ class Simulator:
                     x, mode = self._switch(t, x, mode, v, i)
                     zero_time = zero_time + 1 if last_switch_t == t else 1
                     last_switch_t = t
-                    if zero_time > MAX_ZERO_TIME_SWITCHES:
-                        raise SimulationError(
-                            f'{model.robot}: {zero_time} mode switches at t={t:.9f} s without '
-                            f'time advancing (chattering at the {model.guard_names[i]} guard, '
-                            f'mode {model.mode_name(mode)})')
+                    self._check_chatter(zero_time, t, i, mode)
                     f0, g0, v = f(t, x, mode)
                     nrhs += 1
                     continue
@@ -414,6 +413,7 @@ class Simulator:
                 x, mode = self._switch(t, xe, mode, ve, i)
                 zero_time = zero_time + 1 if last_switch_t == t else 1
                 last_switch_t = t
+                self._check_chatter(zero_time, t, i, mode)
                 f0, g0, v = f(t, x, mode)
                 nrhs += 1
             t0 = t_sub
@@ -423,6 +423,26 @@ class Simulator:
         self._mode = mode
         self._duty = v
         self.n_rhs += nrhs
+
+    def _check_chatter(self, zero_time, t, i, mode):
+        """Raise on chattering: many switches without time advancing, or a Zeno-like pile-up
+        (``CHATTER_WINDOW_COUNT`` switches within ``CHATTER_WINDOW`` seconds)."""
+        model = self.model
+        why = None
+        if zero_time > MAX_ZERO_TIME_SWITCHES:
+            why = f'{zero_time} mode switches at t={t:.9f} s without time advancing'
+        else:
+            times = self._recent
+            times.append(t)
+            if len(times) > CHATTER_WINDOW_COUNT:
+                times.pop(0)
+                if times[-1] - times[0] < CHATTER_WINDOW:
+                    why = (f'{CHATTER_WINDOW_COUNT} mode switches within '
+                           f'{times[-1] - times[0]:.2e} s at t={t:.9f} s')
+        if why:
+            raise SimulationError(
+                f'{model.robot}: {why} (chattering at the {model.guard_names[i]} guard, mode '
+                f'{model.mode_name(mode)}; e.g. friction so high that sliding is inconsistent)')
 
     def _account(self, mode, h):
         if len(mode) == 4 and mode[3] > 0.5:     # tapping: back pivot would lift
@@ -591,8 +611,8 @@ class BatchSimulator:
     """Advance N robots of the same kind at once (numpy-vectorised), e.g. a parameter sweep.
 
     ``BatchSimulator(configs, x0=None, t0=0.0, modes=None, max_step=None, event_tol=1e-10,
-    spinner='free', motor='on')`` with ``configs`` a sequence of ``RobotConfig`` of one robot type (or of
-    models).  ``x0``: ``(N, n)`` array (default: each robot's static equilibrium).
+    spinner='free', motor='on')`` with ``configs`` a sequence of ``RobotConfig`` of one robot
+    type (or of models).  ``x0``: ``(N, n)`` array (default: each robot's static equilibrium).
     """
 
     def __init__(self, configs: Sequence, x0=None, t0: float = 0.0, modes=None,
@@ -634,6 +654,8 @@ class BatchSimulator:
         self.pivot_lift_count = np.zeros(self.N, dtype=int)
         self.pivot_lift_time = np.zeros(self.N)
         self._duty = np.zeros(self.N)
+        self._last_sw = np.full(self.N, np.nan)
+        self._recent: List[List[float]] = [[] for _ in range(self.N)]
         self._h_stab = min(Simulator(m, X[i], mode=ms[i])._h_stab
                            for i, m in enumerate(self.models))
 
@@ -782,12 +804,10 @@ class BatchSimulator:
                 anyneg = np.logical_or.reduce(neg)
                 if anyneg.any():
                     x, mode = self._switch_neg(Ts, x, mode, v, g0, anyneg)
-                    zero_time += anyneg
-                    if zero_time.max() > MAX_ZERO_TIME_SWITCHES:
-                        r = int(np.argmax(zero_time))
-                        raise SimulationError(
-                            f'robot {r}: more than {MAX_ZERO_TIME_SWITCHES} mode switches at '
-                            f't={Ts[r]:.9f} s without time advancing (chattering)')
+                    zero_time = np.where(anyneg, np.where(Ts == self._last_sw, zero_time + 1, 1),
+                                         zero_time)
+                    self._last_sw = np.where(anyneg, Ts, self._last_sw)
+                    self._check_chatter(anyneg, Ts, zero_time)
                     f0, g0, v = f(Ts, x, mode)
                     continue
                 r = t_sub - Ts           # per-robot remaining step (0 for robots done)
@@ -810,15 +830,33 @@ class BatchSimulator:
                 anyc = np.logical_or.reduce(crossed)
                 crossed = [c | (fi & ev & ~anyc) for c, fi in zip(crossed, fired)]
                 x, mode = self._switch(Ts, x, mode, np.where(ev, ve, v1), crossed)
-                zero_time = np.where(ev, zero_time, 0)
+                same = ev & (Ts == self._last_sw)
+                zero_time = np.where(ev, np.where(same, zero_time + 1, 1), zero_time)
+                self._last_sw = np.where(ev, Ts, self._last_sw)
+                self._check_chatter(ev, Ts, zero_time)
                 f0, g0, v = f(Ts, x, mode)
             else:
                 raise SimulationError('too many event rounds in one step (chattering)')
-            zero_time[:] = 0
             t0 = t_sub
         self._x = x
         self._mode = mode
         self._duty = np.asarray(v, dtype=float).copy()
+
+    def _check_chatter(self, mask, T, zero_time):
+        if zero_time.max() > MAX_ZERO_TIME_SWITCHES:
+            r = int(np.argmax(zero_time))
+            raise SimulationError(
+                f'robot {r}: more than {MAX_ZERO_TIME_SWITCHES} mode switches at t={T[r]:.9f} s '
+                f'without time advancing (chattering)')
+        for r in np.where(mask)[0]:
+            q = self._recent[r]
+            q.append(float(T[r]))
+            if len(q) > CHATTER_WINDOW_COUNT:
+                q.pop(0)
+                if q[-1] - q[0] < CHATTER_WINDOW:
+                    raise SimulationError(
+                        f'robot {r}: {CHATTER_WINDOW_COUNT} mode switches within '
+                        f'{q[-1] - q[0]:.2e} s at t={T[r]:.9f} s (chattering)')
 
     def _account(self, mode, h):
         if len(mode) == 4:
@@ -935,8 +973,8 @@ class BatchSimulator:
         tau = np.where(ev & (flo > 0.0), hi, 0.0)
         tau = np.where(ev, tau, r)
         width = hi - lo
-        slope = np.where((width > 0.0) & (fhi < flo), (fhi - flo) / np.where(width > 0.0, width, 1.0),
-                         slope0)
+        slope = np.where((width > 0.0) & (fhi < flo),
+                         (fhi - flo) / np.where(width > 0.0, width, 1.0), slope0)
         step = np.maximum(tol_v, 1e-14 * max(1.0, float(np.max(np.abs(T)))))
         need = np.ones(N, dtype=bool)
         xe = fe = ge = ve = None

@@ -25,14 +25,14 @@ Every model exposes the same interface (used by ``simulator.Simulator`` /
   runtime parameters ``p`` (floats, or arrays for a batch) from ``runtime_params``.
 
 Option ``motor='off'`` removes the motor (no torque, no back-EMF damping: a freewheeling
-spinner), e.g. for energy-conservation checks.  Option ``spinner='constant_speed'`` holds ``theta'`` at its initial value (the motor delivers
-whatever torque that takes; ``motor_torque`` reports it): the constant-angular-velocity assumption
-of thesis 2.2.2 / 2.3, used to check eq 2.24.
+spinner), e.g. for energy-conservation checks.  Option ``spinner='constant_speed'`` holds
+``theta'`` at its initial value (the motor delivers whatever torque that takes;
+``motor_torque`` reports it): the constant-angular-velocity assumption of thesis 2.2.2 / 2.3,
+used to check eq 2.24.
 """
 
 from __future__ import annotations
 
-import math
 from types import SimpleNamespace
 from typing import Any, Dict, Sequence, Tuple
 

@@ -41,9 +41,16 @@ with ``pivot``.  Switches (all located as events):
 * stuck -> sliding when ``|F_t| > mu_s N_load`` (``slip``), in the direction the other forces
   push, ``s = -sgn F_t``;
 * sliding -> when ``s X'`` reaches 0: ``X' := 0``, then stuck if ``|F_t| <= mu_s N_load``
-  (``stick``), else sliding the other way (``slip``).  No chattering: the guard of the new mode
-  starts on its admissible side by construction.
+  (``stick``), else sliding in the direction the forces push (``slip``) -- provided that slide
+  really accelerates that way, else stuck.  The friction cone carries a rounding-level
+  tolerance (1e-9 relative) so that at its boundary (``mu_k = mu_s``) the choice does not flip
+  on the last bits.  No chattering: the guard of the new mode starts on its admissible side.
 * spring ``touch_down`` / ``lift_off`` at ``y_P = S_f``.
+
+Option ``back_pivot='pinned'`` keeps the back pivot stuck whatever the friction (the thesis's
+case 1, the basis of eq 2.33).  With a very large ``mu`` the sliding mode can become
+inconsistent (Painleve's paradox: sliding one way accelerates the other way); the simulator then
+stops with ``SimulationError`` naming the friction guard rather than chattering.
 
 Normal force: the thesis assumes the back never leaves the ground; thesis ch. 8 says the real
 robot's back does.  This model keeps the back pivot on the ground (a bilateral constraint) and
@@ -87,6 +94,7 @@ class _Kernel:
         mus, muk, lump = p.mu_s, p.mu_k, p.lump
         C1, C2, Rg = p.C1, p.C2, p.R_g
         clamp = bool(np.any(p.clamp))
+        pinned = bool(np.any(p.pinned))
         maximum = xp.maximum
         fr = 0.0 if constant_speed else 1.0
         Mg = M * g
@@ -153,6 +161,11 @@ class _Kernel:
             N = MYp * ap + MYt * at - fY
             return aX, ap, at, N, N + L
 
+        def cone_tol(Ft, NL):
+            # rounding-level tolerance on the friction cone: at its boundary (mu_k = mu_s) the
+            # stick/slide choice must not flip on the last bits
+            return 1e-9 * (absf(Ft) + mus * absf(NL)) + 1e-12
+
         def deriv(t, x, mode, u):
             st_, s, c, lf = mode
             T = terms(x, c, u)
@@ -162,7 +175,7 @@ class _Kernel:
                 if st_ > 0.5:
                     ap, at, Ft, N, NL = stuck(T)
                     aX = 0.0
-                    gf = mus * NL - absf(Ft)
+                    gf = mus * NL - absf(Ft) + cone_tol(Ft, NL)
                 else:
                     aX, ap, at, N, NL = slide(T, s * muk)
                     if NL < 0.0:          # Coulomb friction cannot push along the motion
@@ -182,15 +195,25 @@ class _Kernel:
                 ap = where(isst, ap1, ap2)
                 at = where(isst, at1, at2)
                 N = where(isst, N1, N2)
-                gf = where(isst, mus * NL1 - absf(Ft), s * vX)
+                gf = where(isst, mus * NL1 - absf(Ft) + cone_tol(Ft, NL1), s * vX)
             gs = (1.0 - 2.0 * c) * (yP - Sf)
             gp = (1.0 - 2.0 * lf) * N
+            if pinned:                    # the back pivot never slides (thesis case 1)
+                gf = 1.0 + 0.0 * gs
             return (vX, vp, w, aX, ap, at), (gs, gf, gp)
 
         def stuck_forces(t, x, c, u):
             """``(F_t, N, N_load)`` the stuck mode needs at ``x`` (any mode)."""
             ap, at, Ft, N, NL = stuck(terms(x, c, u))
             return Ft, N, NL
+
+        def slide_accel(t, x, c, s, u):
+            """``X''`` when sliding in direction ``s`` at ``x`` (kinetic friction, or none while
+            the normal load is negative)."""
+            T = terms(x, c, u)
+            aX, ap, at, N, NL = slide(T, s * muk)
+            aX0 = slide(T, 0.0 * s)[0]
+            return where(NL < 0.0, aX0, aX)
 
         def forces(t, x, mode, u):
             """Contact forces and accelerations of the current mode (ground truth)."""
@@ -212,6 +235,8 @@ class _Kernel:
 
         self.deriv = deriv
         self.stuck_forces = stuck_forces
+        self.slide_accel = slide_accel
+        self.cone_tol = cone_tol
         self.forces = forces
         self.mu_s = mus
 
@@ -226,7 +251,10 @@ class TappingModel(RobotModel):
     guard_names = ('spring', 'friction', 'pivot')
     event_kinds = ('touch_down', 'lift_off', 'stick', 'slip', 'pivot_lift', 'pivot_reload')
 
-    def __init__(self, cfg, spinner='free', motor='on'):
+    def __init__(self, cfg, spinner='free', motor='on', back_pivot='coulomb'):
+        if back_pivot not in ('coulomb', 'pinned'):
+            raise ValueError(f"back_pivot must be 'coulomb' or 'pinned', got {back_pivot!r}")
+        self.back_pivot = back_pivot
         super().__init__(cfg, spinner, motor)
         from .backend import SCALAR
         self._k = _Kernel(SCALAR, self.p, self.constant_speed)
@@ -241,6 +269,7 @@ class TappingModel(RobotModel):
         p.k, p.b, p.S_f, p.mu_s, p.mu_k = bp.k, bp.b, bp.S_f, bp.mu_s, bp.mu_k
         p.lump = 1.0 if bp.friction_load == 'pivot_and_spring' else 0.0
         p.clamp = 1.0 if bp.spring_tension == 'clamp' else 0.0
+        p.pinned = 1.0 if self.back_pivot == 'pinned' else 0.0
         return p
 
     def kernel(self, xp, p=None):
@@ -257,9 +286,11 @@ class TappingModel(RobotModel):
         vyP = self._xP(x[1]) * x[4]
         c = 1.0 if (yP < self.p.S_f or (yP == self.p.S_f and vyP <= 0.0)) else 0.0
         Ft, N, NL = self._k.stuck_forces(0.0, x, c, duty)
+        if x[3] != 0.0 and self.back_pivot == 'pinned':
+            raise ValueError('back_pivot=pinned needs X_m_dot = 0, got %r' % x[3])
         if x[3] != 0.0:
             mode = (SLIDING, math.copysign(1.0, x[3]), c, 0.0)
-        elif self.p.mu_s * NL - abs(Ft) >= 0.0:
+        elif self.back_pivot == 'pinned' or self.p.mu_s * NL - abs(Ft) >= 0.0:
             mode = (STUCK, 1.0, c, 0.0)
         else:
             mode = (SLIDING, -1.0 if Ft > 0.0 else 1.0, c, 0.0)
@@ -279,9 +310,15 @@ class TappingModel(RobotModel):
         vX = where(stop, 0.0, x[3])
         x = (x[0], x[1], x[2], vX, x[4], x[5])
         Ft, N, NL = kernel.stuck_forces(t, x, c_new, u)
-        feasible = p.mu_s * NL - xp.abs(Ft) >= 0.0
+        feasible = p.mu_s * NL - xp.abs(Ft) + kernel.cone_tol(Ft, NL) >= 0.0
         push = where(Ft > 0.0, -1.0, where(Ft < 0.0, 1.0, -s))
-        to_stick = stop & feasible if not xp.scalar else (stop and feasible)
+        # a slide must really accelerate the way it is meant to go; if it would not, sticking
+        # is the consistent choice at a slide stop (friction-cone boundary, Painleve-like cases)
+        consistent = push * kernel.slide_accel(t, x, c_new, push, u) > 0.0
+        if xp.scalar:
+            to_stick = stop and (feasible or not consistent)
+        else:
+            to_stick = stop & (feasible | ~consistent)
         st_new = where(f_f, where(to_stick, 1.0, 0.0), st)
         s_new = where(f_f, where(to_stick, s, push), s)
         k_f = where(f_f, where(to_stick, 2, 3), -1)
