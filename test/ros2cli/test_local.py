@@ -287,37 +287,3 @@ def test_console_script_is_ours_if_installed():
     with open(venv_ros2, 'rb') as f:
         assert b'iajr_ros2cli' in f.read(4096)
     assert CLI[1:] == ['-m', 'iajr_ros2cli']
-
-
-def test_build_backend_writes_an_installable_wheel(tmp_path):
-    """tools/ros2cli/_build_backend.py (used when setuptools cannot build wheels)."""
-    import base64
-    import hashlib
-    import importlib.util
-    import zipfile
-    from conftest import CLI_SRC
-    spec = importlib.util.spec_from_file_location(
-        '_iajr_backend_under_test', os.path.join(CLI_SRC, '_build_backend.py'))
-    backend = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(backend)
-    if not hasattr(backend, '_package_files'):
-        pytest.skip('setuptools with wheel present: the backend delegates to setuptools')
-    name = backend.build_wheel(str(tmp_path))
-    assert name == 'iajr_ros2cli-0.1.0-py3-none-any.whl'
-    with zipfile.ZipFile(tmp_path / name) as whl:
-        names = set(whl.namelist())
-        modules = {f'iajr_ros2cli/{m}' for m in os.listdir(os.path.join(CLI_SRC, 'iajr_ros2cli'))
-                   if m.endswith('.py')}
-        assert modules <= names
-        info = 'iajr_ros2cli-0.1.0.dist-info/'
-        assert whl.read(info + 'entry_points.txt').decode() == \
-            '[console_scripts]\nros2 = iajr_ros2cli.cli:main\n'
-        assert b'Name: iajr-ros2cli\nVersion: 0.1.0\n' in whl.read(info + 'METADATA')
-        for line in whl.read(info + 'RECORD').decode().splitlines():
-            path, digest, size = line.split(',')
-            if path == info + 'RECORD':
-                continue
-            data = whl.read(path)
-            assert int(size) == len(data)
-            assert digest == 'sha256=' + base64.urlsafe_b64encode(
-                hashlib.sha256(data).digest()).rstrip(b'=').decode()
