@@ -165,3 +165,15 @@ def test_pinned_back_pivot_never_slides():
     assert [e for e in sim.events if e.kind == 'lift_off']
     with pytest.raises(ValueError, match='pinned'):
         Simulator(default_config('tapping'), x0=[0, 0.2, -0.2, 0.1, 0, 0], back_pivot='pinned')
+
+
+def test_micro_slip_restart_is_resolved():
+    """Regression: a slide that restarts and reverses within a fraction of a step (mu_s = mu_k,
+    friction at the back pivot only) used to be taken for an immediate stop, over and over."""
+    cfg = default_config('tapping', 'thesis_ch2').replace(**{
+        'body.friction_load': 'pivot', 'body.mu_s': 0.3, 'body.mu_k': 0.3})
+    sim = Simulator(cfg)
+    for i in range(400):
+        sim.step(0.01, 100.0 * (0.6 + 0.4 * np.sin(0.7 * i * 0.01)))
+    assert sim.t == pytest.approx(4.0)
+    assert Counter(e.kind for e in sim.events)['slip'] >= 10

@@ -61,6 +61,8 @@ __all__ = ['Simulator', 'BatchSimulator', 'Event', 'SimulationError', 'make_mode
 
 MAX_ZERO_TIME_SWITCHES = 16
 CHATTER_WINDOW = 1e-6          # [s]
+# sample points (fractions of a step) where a guard that starts on its surface is probed
+_SURFACE_SAMPLES = tuple(2.0 ** -k for k in range(30, 3, -1)) + tuple(j / 8.0 for j in range(1, 8))
 CHATTER_WINDOW_COUNT = 64
 DEFAULT_EVENT_TOL = 1e-10      # [s]
 
@@ -497,15 +499,20 @@ class Simulator:
         g0m, g1m = flo, fhi
         tol = max(tol, 1e-6 * h)
         if flo <= 0.0:
-            # the guard starts on the surface (e.g. a slide that has just begun): look for the
-            # first admissible interior point, then the crossing after it
-            for j in range(1, 8):
-                tj = h * j / 8.0
+            # the guard starts on the surface (e.g. a slide that has just begun): find the first
+            # admissible sample (geometric near the start, where a short excursion lives, then
+            # uniform), and bracket the first crossing after it
+            found = False
+            for tj in _SURFACE_SAMPLES:
+                tj *= h
                 pj = phi_h(tj)
-                if pj > 0.0:
-                    lo, flo = tj, pj
+                if not found:
+                    if pj > 0.0:
+                        lo, flo, found = tj, pj, True
+                elif pj <= 0.0:
+                    hi, fhi = tj, pj
                     break
-            else:
+            if not found:
                 lo, flo = 0.0, 0.0
         if flo > 0.0:
             side = 0
@@ -942,9 +949,14 @@ class BatchSimulator:
         start0 = ev & (flo <= 0.0)
         if start0.any():
             found = ~start0
-            for j in range(1, 8):
-                tj = rs * j / 8.0
+            closed = ~start0
+            for frac in _SURFACE_SAMPLES:
+                tj = rs * frac
                 pj = phi_h(tj)
+                shut = found & ~closed & (pj <= 0.0)
+                hi = np.where(shut, tj, hi)
+                fhi = np.where(shut, pj, fhi)
+                closed |= shut
                 take = ~found & (pj > 0.0)
                 lo = np.where(take, tj, lo)
                 flo = np.where(take, pj, flo)
