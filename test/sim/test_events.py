@@ -177,3 +177,20 @@ def test_micro_slip_restart_is_resolved():
         sim.step(0.01, 100.0 * (0.6 + 0.4 * np.sin(0.7 * i * 0.01)))
     assert sim.t == pytest.approx(4.0)
     assert Counter(e.kind for e in sim.events)['slip'] >= 10
+
+
+def test_tapping_batch_matches_scalar():
+    cfgs = [default_config('tapping').replace(**{'body.mu_s': ms, 'body.mu_k': mk})
+            for ms, mk in ((0.3, 0.25), (0.3, 0.3), (0.8, 0.6))]
+    duty = np.array([100.0, 70.0, 90.0])
+    b = BatchSimulator(cfgs)
+    for _ in range(60):
+        b.step(0.01, duty)
+    for i, c in enumerate(cfgs):
+        s = Simulator(c)
+        for _ in range(60):
+            s.step(0.01, float(duty[i]))
+        np.testing.assert_allclose(b.x[i], s.x, rtol=0, atol=1e-12)
+        assert [(e.kind, e.t) for e in b.events if e.robot == i] == \
+            [(e.kind, e.t) for e in s.events]
+    assert {e.kind for e in b.events} >= {'slip', 'lift_off', 'touch_down'}
