@@ -337,8 +337,8 @@ class Simulator:
                 f't={t_prev + dt:.6f} s ({bad}); reduce max_step or check the parameters')
 
     def run(self, duration: float, u=0.0, dt: float = 0.01) -> Trajectory:
-        """Step ``duration`` seconds in steps of ``dt``, recording the state after each step
-        (and at the start).  ``u`` may also be ``u(t) -> duty``-like callables; see ``step``."""
+        """Step ``duration`` seconds in steps of ``dt`` with input ``u`` (anything ``step``
+        takes), recording the state after each step and at the start."""
         n = int(round(duration / dt))
         ts = [self._t]
         xs = [self._x]
