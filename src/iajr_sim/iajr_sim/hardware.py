@@ -15,12 +15,21 @@ watchdog): the last accepted duty is held; a non-finite command is refused and f
 (``watchdog_tripped``) -- at that exact instant, not at the next frame; before the first
 command the output is 0 %.  The IR sensor is refreshed at its own 60 Hz instants (the simulator
 is stepped to each) and read at the frame times.
+
+With ``external_firmware=True`` the mirror is off: the real firmware core (the emulated Due of
+iajr_hw_bridge) does protocol, watchdog and clamping and drives the output itself, so that only
+one watchdog is active::
+
+    hw = SimulatedHardware(cfg, external_firmware=True)
+    hw.drive(core.motor_duty_percent)     # the duty the firmware drives, held
+    hw.advance_to(t)                      # physics (and 60 Hz IR refreshes) up to t [s]
+    inp = hw.device_inputs()              # what the Due's HAL reads: raw quadrature, ADC, ...
 """
 
 from __future__ import annotations
 
 import math
-from typing import List, Optional, Sequence
+from typing import List, NamedTuple, Optional, Sequence
 
 import numpy as np
 
@@ -30,22 +39,35 @@ from .sensor_frame import RC_CHANNELS, RawSensorFrame
 from .sensors import ContactSwitch, Encoder, IrSensor
 from .simulator import Simulator, make_model
 
-__all__ = ['SimulatedHardware', 'WATCHDOG_S', 'FRAME_RATE_HZ']
+__all__ = ['SimulatedHardware', 'DeviceInputs', 'WATCHDOG_S', 'FRAME_RATE_HZ']
 
 WATCHDOG_S = 0.1        # [s] firmware command watchdog (iajr_hw_bridge protocol CMD_TIMEOUT_US)
 FRAME_RATE_HZ = 100.0   # [Hz] sensor frame rate (protocol SENSOR_PERIOD_US)
+
+
+class DeviceInputs(NamedTuple):
+    """The robot as the Due's HAL reads it (firmware/core/iajr_hal.h), raw units."""
+    encoder_position: int        # signed 4x quadrature counter since power-up
+    index_count: int             # index pulses seen since power-up
+    index_position: int          # counter value latched at the last index pulse
+    ir_adc: int                  # Sharp IR, ADC counts
+    contact: bool                # spring contact switch closed (before the firmware's debounce)
+    battery_mv: int              # [mV]
 
 
 class SimulatedHardware:
     """One simulated robot with its sensors and firmware-like command handling.
 
     ``SimulatedHardware(cfg_or_model, rate_hz=100.0, watchdog_s=0.1, x0=None, t0=0.0,
-    seed=None, max_step=None, **model_options)``; ``seed`` overrides ``cfg.seed``.
+    seed=None, max_step=None, external_firmware=False, **model_options)``; ``seed`` overrides
+    ``cfg.seed``.  ``external_firmware=True``: no firmware mirror; an external firmware sets the
+    output with ``drive()`` (``command()`` is refused).
     """
 
     def __init__(self, cfg_or_model, rate_hz: float = FRAME_RATE_HZ,
                  watchdog_s: float = WATCHDOG_S, x0=None, t0: float = 0.0,
-                 seed: Optional[int] = None, max_step: Optional[float] = None, **model_options):
+                 seed: Optional[int] = None, max_step: Optional[float] = None,
+                 external_firmware: bool = False, **model_options):
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ValueError(f'rate_hz must be > 0, got {rate_hz!r}')
         if not (math.isfinite(watchdog_s) and watchdog_s > 0.0):
@@ -73,6 +95,8 @@ class SimulatedHardware:
         self.commands = 0
         self.refused_commands = 0
         self._last_frame: Optional[RawSensorFrame] = None
+        self.external_firmware = bool(external_firmware)
+        self._driven = 0.0            # external firmware: duty at the driver [%]
         self._sample_ir_if_due()
 
     # ---- host side ------------------------------------------------------------------------
@@ -82,6 +106,9 @@ class SimulatedHardware:
 
     def command(self, duty) -> bool:
         """Send a PWM duty [%] now.  Returns False (and forces 0 %) for a non-finite command."""
+        if self.external_firmware:
+            raise RuntimeError('SimulatedHardware(external_firmware=True): the external firmware '
+                               'handles commands; set its output with drive()')
         v, bad = sanitize_duty(duty)
         self.commands += 1
         if bad:
@@ -102,8 +129,21 @@ class SimulatedHardware:
             raise ValueError(f'expected {RC_CHANNELS} RC channels, got {len(ch)}')
         self.rc_us = ch
 
+    def drive(self, duty: float) -> None:
+        """External firmware: the duty [%] its output drives from now on (held until the next
+        call).  Must be finite and within +/-100 % -- the firmware refuses and clamps before."""
+        if not self.external_firmware:
+            raise RuntimeError('drive() needs SimulatedHardware(external_firmware=True); '
+                               'use command() to go through the firmware mirror')
+        d = float(duty)
+        if not (math.isfinite(d) and abs(d) <= 100.0):
+            raise ValueError(f'driven duty must be finite and within +/-100 %, got {duty!r}')
+        self._driven = d
+
     def applied_duty(self) -> float:
         """[%] duty at the motor driver right now."""
+        if self.external_firmware:
+            return self._driven
         if self._t_cmd is None:
             return 0.0
         return self._cmd
@@ -141,6 +181,27 @@ class SimulatedHardware:
             self.ir.refresh(self.sim.t, truth['ir_distance'])
             # keep the encoder's index logic fed with intermediate angles too
             self.encoder.position(truth['theta'])
+
+    def advance_to(self, t: float) -> None:
+        """Advance the physics to time ``t`` [s] (with the 60 Hz IR refreshes and, without an
+        external firmware, the watchdog cut) without sampling a frame."""
+        self._advance_to(float(t))
+
+    def device_inputs(self) -> DeviceInputs:
+        """Sample the sensors as the Due's HAL reads them now: raw quadrature counter and index
+        latch, IR ADC, contact switch, battery."""
+        truth = self.model.sensor_truth(self.sim.x)
+        pos, n_index, at_index = self.encoder.quadrature(truth['theta'])
+        return DeviceInputs(pos, n_index, at_index, self.ir.read(),
+                            self.contact.sample(truth['spring_compression']),
+                            int(round(self.cfg.motor.V_b * 1000.0)))
+
+    def reset_encoder(self) -> None:
+        """Power-up of the encoder counter at the current angle (the Due rebooted): counts are
+        relative to here again until the next index pulse."""
+        truth = self.model.sensor_truth(self.sim.x)
+        self.encoder = Encoder(self.cfg.sensors.encoder, self.cfg.spinner.delta_theta,
+                               truth['theta'])
 
     def frame(self) -> RawSensorFrame:
         """Sample all sensors at the current time."""

@@ -6,7 +6,10 @@
   edge it is re-referenced (count 0 just above the index), so afterwards
   ``count = floor(theta_hat cpr / 2 pi) mod cpr`` is absolute and ``revolutions`` counts turns
   from the revolution where the index was first seen.  Quantisation is exact (floor of the true
-  angle), there is no encoder noise.
+  angle), there is no encoder noise.  ``quadrature(theta)`` gives what the Due's quadrature
+  decoder and index interrupt hold instead (signed counter since power-up, index pulses seen,
+  counter latched at the last index): the firmware core turns those into the same count and
+  revolutions (the emulated Due of iajr_hw_bridge feeds them to it).
 * ``IrSensor`` -- Sharp GP2Y0A41SK0F-class range finder read by the Due's 12-bit ADC: output
   ``signal = m / (distance - b)`` counts (inverse of the thesis calibration eq 5.1), distance
   saturated to ``[min_range, max_range]`` (4-30 cm), refreshed internally at 60 Hz and held in
@@ -46,7 +49,13 @@ class Encoder:
         self._n0 = self._counts(th)          # counter zero at power-up
         self._lo = self._hi = self._start = th
         self._index_rev: Optional[int] = None
+        # quadrature-decoder view (quadrature()): index pulses crossed, counter at the last one
+        self._n_last = self._n0
+        self.index_count = 0
+        self.index_position = 0
+        self._index_latched = False
         self._check_index()
+        self._first_index()
 
     def _counts(self, theta_hat: float) -> int:
         return math.floor(theta_hat * self.cpr / TWO_PI)
@@ -65,6 +74,27 @@ class Encoder:
     def index_seen(self) -> bool:
         return self._index_rev is not None
 
+    def _track_index_pulses(self, n: int) -> None:
+        """Count the index edges (at every ``n = k cpr``) crossed since the previous counter
+        value, either way, and latch the counter at the last one, as the Due's index interrupt
+        does."""
+        n_prev = self._n_last
+        k0, k1 = n_prev // self.cpr, n // self.cpr
+        if k1 != k0:
+            self.index_count = (self.index_count + abs(k1 - k0)) & 0xFFFFFFFF
+            k_last = k1 if n > n_prev else k1 + 1
+            self.index_position = self.cpr * k_last - self._n0
+        self._n_last = n
+
+    def _first_index(self) -> None:
+        # The firmware takes the first index pulse it sees as the reference: make the latched
+        # position that of the index this model references (also when powered up on it).
+        if self._index_rev is not None and not self._index_latched:
+            self._index_latched = True
+            if self.index_count == 0:
+                self.index_count = 1
+            self.index_position = self.cpr * self._index_rev - self._n0
+
     def position(self, theta: float) -> int:
         """Signed counter value at true angle ``theta`` (updates the index state)."""
         th = float(theta) - self.delta_theta
@@ -72,11 +102,22 @@ class Encoder:
             self._lo = th
         if th > self._hi:
             self._hi = th
-        self._check_index()
         n = self._counts(th)
+        self._track_index_pulses(n)
+        self._check_index()
+        self._first_index()
         if self._index_rev is None:
             return n - self._n0
         return n - self.cpr * self._index_rev
+
+    def quadrature(self, theta: float) -> Tuple[int, int, int]:
+        """``(position, index_count, index_position)`` at true angle ``theta``: the signed 4x
+        counter since power-up, the number of index pulses seen and the counter value latched at
+        the last one -- the inputs of the firmware core's encoder handling (HAL ``EncoderRaw``,
+        docs/protocol.md s. 8), which turns them into the same ``(count, revolutions,
+        index_seen)`` as ``sample()``."""
+        self.position(theta)
+        return self._n_last - self._n0, self.index_count, self.index_position
 
     def sample(self, theta: float) -> Tuple[int, int, bool]:
         pos = self.position(theta)
