@@ -110,6 +110,9 @@ class BasketballModel(RobotModel):
     def mode_name(self, mode) -> str:
         return 'contact' if mode[0] > 0.5 else 'flight'
 
+    def mode_names(self, mode, N: int) -> np.ndarray:
+        return np.where(np.broadcast_to(mode[0], (N,)) > 0.5, 'contact', 'flight')
+
     def initial_mode(self, x) -> tuple:
         y, vy = float(x[0]), float(x[2])
         Sf = self.p.S_f

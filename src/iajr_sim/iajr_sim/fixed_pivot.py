@@ -45,6 +45,9 @@ class FixedPivotModel(RobotModel):
     def mode_name(self, mode) -> str:
         return 'fixed'
 
+    def mode_names(self, mode, N: int) -> np.ndarray:
+        return np.full(N, 'fixed')
+
     def initial_mode(self, x=None) -> tuple:
         return ()
 

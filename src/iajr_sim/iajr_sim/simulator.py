@@ -708,11 +708,11 @@ class BatchSimulator:
     def _input(self, u):
         N = self.N
         if callable(u):
-            names = self.model.mode_name
+            names = self.model.mode_names
 
             def ufun(t, x, mode):
                 X = np.stack(x, axis=1)
-                mn = np.array([names(tuple(c[i] for c in mode)) for i in range(N)])
+                mn = names(mode, N)
                 t_arr = np.broadcast_to(np.asarray(t, dtype=float), (N,))
                 v, bad = sanitize_duty_array(u(t_arr, X, mn), N)
                 self.input_faults += bad
@@ -764,8 +764,7 @@ class BatchSimulator:
         d = self._K.deriv
         N, n = self.N, self.n
         t = np.full(N, self._t)
-        names = self.model.mode_name
-        mn = np.array([names(tuple(c[i] for c in mode)) for i in range(N)])
+        mn = self.model.mode_names(mode, N)
 
         def F(X, uu):
             xs = tuple(X[:, j] for j in range(n))

@@ -88,6 +88,12 @@ class RobotModel:
     def mode_name(self, mode) -> str:
         raise NotImplementedError
 
+    def mode_names(self, mode, N: int) -> np.ndarray:
+        """``mode_name`` over a batch of ``N`` robots (``mode``: tuple of (N,) arrays), as an
+        (N,) array of names. Models override it with a vectorised form (BatchSimulator calls it
+        at every right-hand-side evaluation with a callable input)."""
+        return np.array([self.mode_name(tuple(c[i] for c in mode)) for i in range(N)])
+
     def initial_mode(self, x) -> tuple:
         raise NotImplementedError
 

@@ -280,6 +280,12 @@ class TappingModel(RobotModel):
         st = 'stuck' if mode[0] > 0.5 else 'sliding'
         return st + ('_contact' if mode[2] > 0.5 else '_free')
 
+    def mode_names(self, mode, N: int) -> np.ndarray:
+        st = np.broadcast_to(mode[0], (N,)) > 0.5
+        c = np.broadcast_to(mode[2], (N,)) > 0.5
+        return np.where(st, np.where(c, 'stuck_contact', 'stuck_free'),
+                        np.where(c, 'sliding_contact', 'sliding_free'))
+
     def initial_mode(self, x, duty: float = 0.0) -> tuple:
         x = tuple(float(v) for v in x)
         yP = self.spring_attachment_height(x)
