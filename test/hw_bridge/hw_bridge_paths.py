@@ -6,7 +6,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[2]
 VECTORS_PATH = REPO / "test" / "vectors" / "protocol_vectors.json"
 
-try:
-    import iajr_hw_bridge  # noqa: F401
-except ImportError:  # plain `pytest test/hw_bridge` from a source checkout
-    sys.path.insert(0, str(REPO / "src" / "iajr_hw_bridge"))
+for _pkg in ("iajr_hw_bridge", "iajr_sim"):
+    try:
+        __import__(_pkg)
+    except ImportError:  # plain `pytest test/hw_bridge` from a source checkout
+        sys.path.insert(0, str(REPO / "src" / _pkg))

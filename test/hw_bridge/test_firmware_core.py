@@ -7,7 +7,9 @@ import random
 import pytest
 
 from iajr_hw_bridge import protocol as p
-from iajr_hw_bridge.firmware_core import FirmwareCore, QuadratureEncoderModel
+from iajr_hw_bridge.firmware_core import FirmwareCore
+from iajr_sim.params import EncoderParams
+from iajr_sim.sensors import Encoder
 
 
 class Link:
@@ -219,36 +221,28 @@ def test_garbage_on_the_line_never_moves_the_motor_and_valid_commands_get_throug
 
 
 def test_encoder_model_and_core_give_back_the_angle(firmware_lib):
+    """iajr_sim's encoder model in its quadrature view (raw counter, index pulses, latch) fed to
+    the core: the core reports exactly the count and revolutions the model's sample() gives (the
+    sim node's view), i.e. the angle measured from the index, and needs no drift correction."""
     cpr = 4096
     link = Link({"contact_debounce_us": 0})
     link.handshake()
-    model = QuadratureEncoderModel(cpr, index_offset=300)
     index_angle = 2 * math.pi * 300 / cpr
+    seen = Encoder(EncoderParams(counts_per_rev=cpr), delta_theta=index_angle, theta0=0.0)
+    raw = Encoder(EncoderParams(counts_per_rev=cpr), delta_theta=index_angle, theta0=0.0)
     for k in range(400):
         theta = 3.0 * math.sin(k * 0.05) + 0.02 * k          # back and forth, drifting up
-        link.core.set_encoder(*model.update(theta))
+        link.core.set_encoder(*raw.quadrature(theta))
         link.send(p.Heartbeat())                             # keeps the session up
         link.run(10_000)
         s = link.of(p.SensorFrame)[-1]
-        if s.has(p.SensorFlag.INDEX_SEEN):
-            # angle measured from the index, to one count
+        count, revs, index_seen = seen.sample(theta)
+        assert (s.count, s.revolutions, s.has(p.SensorFlag.INDEX_SEEN)) == (count, revs, index_seen)
+        if index_seen:
             assert s.encoder_angle(cpr) == pytest.approx(theta - index_angle, abs=2 * math.pi / cpr * 1.01)
-    assert model.index_count > 5
+    assert raw.index_count > 5
     st = link.core.status()
     assert st.state == 1 and st.encoder_corrections == 0   # a perfect encoder needs none
-
-
-def test_encoder_model_counts_index_crossings_both_ways():
-    m = QuadratureEncoderModel(100, index_offset=10)
-    assert m.update(0.0) == (0, 0, 0)
-    pos, n, at = m.update(2 * math.pi * 0.15)   # 0 -> 15 crosses 10
-    assert (pos, n, at) == (15, 1, 10)
-    pos, n, at = m.update(2 * math.pi * 2.5)    # 15 -> 250 crosses 110, 210
-    assert (n, at) == (3, 210)
-    pos, n, at = m.update(-2 * math.pi * 0.5)   # 250 -> -50 crosses 210, 110, 10
-    assert (n, at) == (6, 10)
-    with pytest.raises(ValueError):
-        m.update(math.nan)
 
 
 def test_unknown_setting_is_a_clear_error(firmware_lib):

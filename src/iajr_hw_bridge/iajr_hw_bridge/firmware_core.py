@@ -4,6 +4,7 @@ code that runs on the board.
 
     core = FirmwareCore()                  # builds firmware/build/host/libiajr_fw.so if needed
     core.set_encoder(1234)                 # sensor inputs, as the HAL would read them
+                                           # (the encoder's from iajr_sim: Encoder.quadrature)
     core.feed(wire_bytes_from_host)
     core.advance(10_000)                   # 10 ms of loop() at 1 kHz
     reply = core.read()                    # bytes the firmware sent
@@ -17,7 +18,6 @@ from __future__ import annotations
 
 import collections
 import ctypes
-import math
 import os
 import subprocess
 import threading
@@ -25,7 +25,7 @@ from pathlib import Path
 from typing import Dict, Optional, Sequence, Tuple
 
 __all__ = ["ABI_VERSION", "FirmwareLibraryError", "FirmwareCore", "CoreStatus",
-           "QuadratureEncoderModel", "firmware_dir", "library_path", "load_library"]
+           "firmware_dir", "library_path", "load_library"]
 
 ABI_VERSION = 1
 LIB_NAME = "libiajr_fw.so"
@@ -335,36 +335,3 @@ class FirmwareCore:
 def _wrap_i32(v: int) -> int:
     v = int(v) & 0xFFFFFFFF
     return v - (1 << 32) if v & 0x80000000 else v
-
-
-class QuadratureEncoderModel:
-    """What the Due's quadrature decoder and index interrupt report for a shaft angle: the raw
-    4x position since power-up (floor of the angle in counts) and the index pulses crossed.
-
-    The index sits at raw positions index_offset + k * counts_per_rev; crossing one (either way)
-    increments index_count and latches that position, as the sketch's index interrupt does.
-    """
-
-    def __init__(self, counts_per_rev: int = 4096, index_offset: int = 0):
-        if counts_per_rev <= 0:
-            raise ValueError("counts_per_rev must be positive")
-        self.cpr = int(counts_per_rev)
-        self.offset = int(index_offset) % self.cpr
-        self.position: Optional[int] = None
-        self.index_count = 0
-        self.index_position = 0
-
-    def update(self, angle_rad: float) -> Tuple[int, int, int]:
-        if not math.isfinite(angle_rad):
-            raise ValueError(f"encoder angle {angle_rad!r} is not finite")
-        p1 = math.floor(angle_rad / (2.0 * math.pi) * self.cpr)
-        p0 = self.position
-        if p0 is not None and p1 != p0:
-            k0 = (p0 - self.offset) // self.cpr
-            k1 = (p1 - self.offset) // self.cpr
-            if k1 != k0:
-                self.index_count = (self.index_count + abs(k1 - k0)) & 0xFFFFFFFF
-                k_last = k1 if p1 > p0 else k1 + 1
-                self.index_position = self.offset + self.cpr * k_last
-        self.position = p1
-        return p1, self.index_count, self.index_position
