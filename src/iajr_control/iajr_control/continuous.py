@@ -101,7 +101,8 @@ class ContinuousLaw:
         return d / self.scale
 
     def batch(self, t, X, modes):
-        contact = np.char.endswith(np.asarray(modes).astype(str), 'contact')
+        m = np.asarray(modes)
+        contact = (m == 'contact') | (m == 'stuck_contact') | (m == 'sliding_contact')
         u = self._u(X, contact, np.asarray(self.omega_d), np.asarray(self.lam))
         d, _ = laws.saturate(u, self.limit)
         return d / self.scale
