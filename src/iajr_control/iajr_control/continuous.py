@@ -104,8 +104,9 @@ class ContinuousLaw:
         m = np.asarray(modes)
         contact = (m == 'contact') | (m == 'stuck_contact') | (m == 'sliding_contact')
         u = self._u(X, contact, np.asarray(self.omega_d), np.asarray(self.lam))
-        d, _ = laws.saturate(u, self.limit)
-        return d / self.scale
+        if self.limit < math.inf:     # (non-finite values are refused by the simulator)
+            u = np.clip(u, -self.limit, self.limit)
+        return u / self.scale if self.scale != 1.0 else u
 
 
 class GradientIdentificationCT:
