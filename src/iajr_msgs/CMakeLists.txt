@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PwmCommand.msg"
   "msg/ControllerState.msg"
   "msg/GroundTruth.msg"
+  "msg/RawSensors.msg"
   "srv/SetMode.srv"
   "srv/SaveIdentification.srv"
   DEPENDENCIES std_msgs builtin_interfaces

@@ -28,6 +28,7 @@ TOPIC_PWM_CMD = 'iajr/pwm_cmd'
 TOPIC_CONTROLLER_STATE = 'iajr/controller_state'
 TOPIC_RC = 'iajr/rc'
 TOPIC_GROUND_TRUTH = 'iajr/ground_truth'
+TOPIC_RAW_SENSORS = 'iajr/raw_sensors'
 TOPIC_DIAGNOSTICS = '/diagnostics'
 
 FRAME_SPINNER = 'iajr_spinner_link'
@@ -105,6 +106,31 @@ def sensor_messages(reading: SensorReading, frame: RawSensorFrame, stamp, counts
     con.header.frame_id = FRAME_BODY
     con.in_contact = bool(reading.contact)
     return enc, rng, con
+
+
+def raw_sensors_message(frame: RawSensorFrame, stamp):
+    """``iajr_msgs/RawSensors`` for one frame (published next to the SI topics, same stamp)."""
+    from iajr_msgs.msg import RawSensors
+
+    def u16(v) -> int:
+        return min(max(int(v), 0), 0xFFFF)
+    msg = RawSensors()
+    msg.header.stamp = stamp
+    msg.header.frame_id = FRAME_BODY
+    msg.device_time_us = max(int(frame.timestamp_us), 0)
+    msg.seq = int(frame.seq) & 0xFFFF
+    msg.encoder_count = int(frame.encoder_count)
+    msg.revolutions = int(frame.revolutions)
+    msg.index_seen = bool(frame.index_seen)
+    msg.ir_adc = u16(frame.ir_adc)
+    msg.contact = bool(frame.contact)
+    msg.battery_mv = u16(frame.battery_mv)
+    rc = [u16(v) for v in tuple(frame.rc_us)[:6]]
+    msg.rc_us = rc + [0] * (6 - len(rc))
+    msg.duty_applied = float(frame.duty_applied)
+    msg.watchdog_tripped = bool(frame.watchdog_tripped)
+    msg.command_fault = bool(frame.command_fault)
+    return msg
 
 
 def diagnostic_status(name: str, hardware_id: str, level: int, message: str,
