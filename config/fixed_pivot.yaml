@@ -39,3 +39,21 @@
       contact:
         threshold: 0.0           # [m]
         hysteresis: 0.0          # [m]
+    bridge_node:                 # iajr_hw_bridge bridge_node (the Due, or the emulated Due)
+      port: /dev/ttyACM0         # the Due's programming port, or emulated_due's --link path
+      baud: 250000               # docs/protocol.md s. 1; never 1200 (it erases the Due)
+      exclusive: true            # lock the port: a second opener fails with a clear error
+      reconnect_period: 0.2      # [s] retry opening a vanished port this often
+      stale_timeout: 0.25        # [s] linked but no SENSOR frame this long: handshake again
+      diagnostics_period: 1.0    # [s] /diagnostics period
+      rc:                        # FlySky FS-R6B channels -> sensor_msgs/Joy on iajr/rc
+        rate_hz: 50.0            # [Hz] Joy rate (the receiver repeats every ~20 ms)
+        speed_channel: 3         # -> axes[0] (throttle stick)
+        gain_channel: 6          # -> axes[1] (knob VrB)
+        enable_channel: 5        # -> buttons[0] (switch SwA, dead-man)
+        min_us: 1000.0           # [us] pulse width -> axis -1
+        max_us: 2000.0           # [us] pulse width -> axis +1
+        switch_threshold_us: 1500.0  # [us] a switch above this is pressed
+        invert_speed: false
+        invert_gain: false
+        invert_enable: false

@@ -18,7 +18,8 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            # '<executable> = iajr_hw_bridge.<module>:main',
+            'bridge_node = iajr_hw_bridge.bridge_node:main',
+            'emulated_due = iajr_hw_bridge.emulated_due:main',
         ],
     },
 )

@@ -19,14 +19,17 @@ from .rc_mapping import JoyValues, RcMapping
 __all__ = ["raw_frame", "BridgeCore", "ProcessedFrame"]
 
 
-def raw_frame(s: SensorFrame, device_time_us: int, seq: int) -> RawSensorFrame:
-    """Protocol SENSOR frame -> ``RawSensorFrame`` (``device_time_us``: its ``t_us`` unwrapped)."""
+def raw_frame(s: SensorFrame, device_time_us: int, seq: int,
+              command_fault: bool = False) -> RawSensorFrame:
+    """Protocol SENSOR frame -> ``RawSensorFrame`` (``device_time_us``: its ``t_us`` unwrapped;
+    ``command_fault``: the bridge refused the last command, NaN/inf/out of range, and sent 0 %
+    in its place -- the firmware never sees such a command, so the frame cannot say it)."""
     return RawSensorFrame(
         timestamp_us=int(device_time_us), encoder_count=s.count, revolutions=s.revolutions,
         index_seen=s.has(SensorFlag.INDEX_SEEN), ir_adc=s.ir_adc,
         contact=s.has(SensorFlag.CONTACT), battery_mv=s.battery_mv, rc_us=tuple(s.rc_us),
         duty_applied=s.duty_percent, watchdog_tripped=s.has(SensorFlag.WATCHDOG_TRIPPED),
-        command_fault=False, seq=seq)
+        command_fault=bool(command_fault), seq=seq)
 
 
 @dataclass(frozen=True)
@@ -57,8 +60,9 @@ class BridgeCore:
         self.decoder.velocity.reset()
         self._k = 0
 
-    def process(self, s: SensorFrame, device_time_us: int, seq: int) -> ProcessedFrame:
-        raw = raw_frame(s, device_time_us, seq)
+    def process(self, s: SensorFrame, device_time_us: int, seq: int,
+                command_fault: bool = False) -> ProcessedFrame:
+        raw = raw_frame(s, device_time_us, seq, command_fault)
         reading = self.decoder.decode(raw)
         lost = self.rc.lost(s.rc_us, s.has(SensorFlag.RC_LOST))
         self.rc_lost = lost

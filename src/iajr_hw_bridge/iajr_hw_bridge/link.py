@@ -182,6 +182,8 @@ class SerialLink:
         self._last_sensor_ns: Optional[int] = None
         self._last_sensor: Optional[SensorFrame] = None
         self._last_command: Optional[float] = None
+        #: the last duty given to command() was refused (a 0 % went out in its place)
+        self.last_command_refused = False
         self._faults: Dict[int, Fault] = {}
         self._nack_reasons: Dict[str, int] = {}
         self._device_hello: Optional[Hello] = None
@@ -254,6 +256,7 @@ class SerialLink:
             if reason is not None:
                 self.counters["commands_refused"] += 1
                 self.counters["refused_" + reason] += 1
+            self.last_command_refused = reason is not None
             if self._state is not LinkState.LINKED:
                 self.counters["commands_dropped_not_linked"] += 1
                 return CommandResult(False, reason or "not_linked")
@@ -439,6 +442,7 @@ class SerialLink:
         self._pending = None
         self._last_sensor_ns = now               # the stale timer starts with the session
         self._error = None
+        self.last_command_refused = False
         self._set_state(LinkState.LINKED)
         self.log.info(f"linked to '{hello.name}' firmware {hello.fw_version_str} on "
                       f"{self.config.port} (session {self.counters['sessions']}, device reset "
