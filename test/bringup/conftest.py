@@ -1,0 +1,17 @@
+"""Fixtures of the bring-up tests (test/bringup). ROS-free cores run with plain pytest from a
+source checkout; tests marked ``ros`` need the built workspace (``scripts/test``).
+
+Helpers shared with the test modules live in ``bringup_helpers.py`` (uniquely named: other
+test areas have a ``conftest`` too)."""
+import os
+
+import pytest
+
+import bringup_helpers  # noqa: F401  (sets sys.path for a source checkout)
+
+os.environ.setdefault('MPLBACKEND', 'Agg')
+
+
+@pytest.fixture
+def config_dir():
+    return bringup_helpers.CONFIG
