@@ -57,3 +57,45 @@
         invert_speed: false
         invert_gain: false
         invert_enable: false
+    sim_node:                    # iajr_sim sim_node (ignored by the physics core and other nodes)
+      rate_hz: 100.0             # [Hz] sensor frame rate (the firmware's 10 ms frames)
+      watchdog_s: 0.1            # [s] 0 % after this long without a PWM command (firmware)
+      sim_time: false            # true: publish /clock, run lock-step with the controller
+      lockstep_timeout: 0.1      # [s wall] sim time: advance an unanswered frame after this
+      real_time_factor: 0.0      # sim time: at most this x real time (0 = as fast as it goes)
+      clamp_frame: false         # true: spinner + motor on a fixed pivot (bench identification)
+      publish_ground_truth: true  # iajr/ground_truth (evaluation only)
+      wait_for_controller: false  # sim time: hold frame 0 until a controller is connected
+    control_node:                # iajr_control control_node
+      mode: idle                 # idle | identify | control (also ~/set_mode)
+      rate_hz: 100.0             # [Hz] the sensor rate the loop runs at (stability bound)
+      latency: 0.002             # [s] sensor-to-actuation delay for the bound and feed-forward
+                                 # (sim: 0, commands act at their frame; bridge: ~1-2 ms)
+      omega_d: 5.0               # [rad/s] desired spinner speed in control mode (thesis 4.1)
+      lambda: 10.0               # [%/(rad/s)] velocity gain (eq 3.16); bound at 100 Hz, 2 ms: 27.1
+      compensator: none          # none | consistent | printed | printed_sign (eqs 3.33-3.39)
+      feedforward_phase: midpoint  # midpoint | sample
+      identify:                  # off-line identification (thesis 3.2), frame clamped
+        omega_d: 5.0             # [rad/s] (thesis 4.1)
+        lambda: 10.0             # [%/(rad/s)]
+      estimator: rls             # rls (faster, beyond the thesis) | gradient (thesis 3.2)
+      adaptation_law: lemma1     # gradient law sign: lemma1 | printed (eq 3.14, diverges)
+      gamma1: 0.02               # gradient gain of a2 (thesis 4.1)
+      gamma2: 0.2                # gradient gain of a3, a4 (thesis 4.1)
+      rls_memory: 10.0           # [s] RLS forgetting time constant
+      rls_filter: 0.05           # [s] RLS regressor low-pass time constant
+      initial_estimates: [0.0, 0.0, 0.0]  # [a2, a3, a4] at the start of an identification
+      identification_file: ""    # YAML control mode loads, ~/save_identification writes
+      sensor_timeout: 0.05       # [s] no encoder message this long: 0 %
+      rc:                        # teleop on iajr/rc (sensor_msgs/Joy; the bridge's layout)
+        required: true           # drive only while the dead-man is held
+        enable_button: 0         # buttons[0]: dead-man (bridge: switch SwA, channel 5)
+        speed_axis: 0            # axes[0] -> omega_d (bridge: throttle, channel 3); -1: off
+        gain_axis: 1             # axes[1] -> lambda (bridge: knob VrB, channel 6); -1: off
+        omega_d_min: 0.0         # [rad/s] at axis -1
+        omega_d_max: 40.0        # [rad/s] at axis +1 (below the no-load speed 82.9 rad/s)
+        lambda_min: 1.0          # [%/(rad/s)] at axis -1
+        lambda_max: 20.0         # [%/(rad/s)] at axis +1 (below the bound)
+        timeout: 0.25            # [s] RC loss after this long without a valid Joy
+        spin_down_time: 0.5      # [s] omega_d ramps to 0 on release / loss, then 0 %
+        rearm_after_loss: true   # after a loss, release the dead-man once before driving

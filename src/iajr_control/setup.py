@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             # '<executable> = iajr_control.<module>:main',
+            'control_node = iajr_control.control_node:main',
             'iajr-study = iajr_control.studies.cli:main',
         ],
     },

@@ -19,6 +19,7 @@ setup(
     entry_points={
         'console_scripts': [
             # '<executable> = iajr_sim.<module>:main',
+            'sim_node = iajr_sim.sim_node:main',
         ],
     },
 )

@@ -208,6 +208,28 @@ def declare_robot_config(node):
     return config_from_parameters(flat)
 
 
+# ------------------------------------------------------------------------- executor
+EXECUTORS = ('events', 'single')
+
+
+def make_executor(context=None, kind: Optional[str] = None):
+    """The executor the iajr nodes spin on (``run_node(..., executor_factory=make_executor)``).
+
+    ``kind``: ``'events'`` -- rclpy's ``EventsExecutor`` (C++ event queue; in a sim <-> control
+    round trip across two processes it is faster and lighter than the default, see
+    bench/bench_nodes.py) -- or ``'single'`` (``SingleThreadedExecutor``).  Default: the
+    environment variable ``IAJR_EXECUTOR``, else ``'events'``."""
+    import os
+    kind = kind or os.environ.get('IAJR_EXECUTOR', '') or 'events'
+    if kind not in EXECUTORS:
+        raise ValueError(f"IAJR_EXECUTOR must be one of {', '.join(EXECUTORS)}, got {kind!r}")
+    if kind == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    from rclpy.executors import SingleThreadedExecutor
+    return SingleThreadedExecutor(context=context)
+
+
 # ------------------------------------------------------------------------- entry point
 def run_node(make_node: Callable[[], Any], name: str, args: Optional[Sequence[str]] = None,
              executor_factory: Optional[Callable[[], Any]] = None) -> int:
