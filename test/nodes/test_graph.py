@@ -165,8 +165,8 @@ def test_jump_height_matches_the_core_sampled_loop(graph, tmp_path):
 @pytest.fixture(scope='module')
 def rc_run(tmp_path_factory):
     """One teleop session (spinner on the clamped frame, so no spring compensator; control
-    mode, RC required as in the config: axes[0] -> omega_d in [0, 30], axes[1] -> lambda in [0.5, 5], buttons[0] dead-man,
-    RC timeout 0.25 s, spin-down 0.5 s):
+    mode, RC required as in the config: axes[0] -> omega_d in [0, 30], axes[1] -> lambda in
+    [0.5, 5], buttons[0] dead-man, RC timeout 0.25 s, spin-down 0.5 s):
 
     0-0.5 s no RC; 0.5-1.0 s Joy with the dead-man released; 1.0-2.0 s held, axes [0, 1]
     (omega_d 15); 2.0-3.0 s axes [0.6, 1] (omega_d 24); from 3.0 s no Joy (RC loss)."""
@@ -389,3 +389,47 @@ def test_stale_sensors_give_zero_and_safe_stop_publishes_zero(graph):
     ctl.safe_stop()
     g.until(lambda: len(got) > n)
     assert got[-1] == 0.0
+
+
+def test_real_time_factor_paces_simulated_time(graph, tmp_path):
+    """sim_node.real_time_factor = 5: one simulated second takes at least 0.2 s of wall time
+    (lock-step still: every frame answered, none skipped)."""
+    import time
+    g = graph('basketball', sim={'sim_node.real_time_factor': 5.0},
+              control={'control_node.mode': 'control'})
+    g.run_until(0.2)
+    w0, t0 = time.monotonic(), g.sim.hw.t
+    g.run_until(t0 + 1.0)
+    assert time.monotonic() - w0 >= 0.95 * 1.0 / 5.0
+    t = g.gt_arrays()['t']
+    assert np.allclose(np.diff(t), 0.01, atol=1e-6) and g.sim.n_lockstep_timeouts == 0
+
+
+def test_raw_sensors_accompany_every_frame(graph, tmp_path):
+    """iajr/raw_sensors (the undecoded frame, as the bridge publishes it) carries the stamp and
+    the counts of the encoder message of the same frame, and the duty at the driver."""
+    from iajr_msgs.msg import EncoderReading, RawSensors
+    from iajr_sim.ros_interface import sensor_qos
+    g = graph('basketball', control={'control_node.mode': 'control',
+                                     'control_node.identification_file':
+                                         _true_identification(tmp_path)})
+    raw, enc = {}, {}
+    g.mon.create_subscription(RawSensors, 'iajr/raw_sensors',
+                              lambda m: raw.__setitem__(stamp_s(m.header.stamp), m),
+                              sensor_qos())
+    g.mon.create_subscription(EncoderReading, 'iajr/encoder',
+                              lambda m: enc.__setitem__(stamp_s(m.header.stamp), m),
+                              sensor_qos())
+    g.run_until(1.0)
+    common = sorted(set(raw) & set(enc))
+    assert len(common) > 50
+    cpr = CFG_BB.sensors.encoder.counts_per_rev
+    for t in common:
+        r, e = raw[t], enc[t]
+        assert (r.encoder_count, r.revolutions, r.index_seen) == (e.count, e.revolutions,
+                                                                  e.index_seen)
+        assert e.angle == pytest.approx(2 * math.pi * (r.revolutions + r.encoder_count / cpr))
+        assert r.device_time_us == round(t * 1e6)
+    duty = {row[0]: row[4] for row in g.gt}
+    assert any(abs(raw[t].duty_applied) > 1.0 for t in common)
+    assert all(raw[t].duty_applied == pytest.approx(duty[t]) for t in common if t in duty)

@@ -8,10 +8,13 @@ last PWM command is held; 0 % once no command has come for ``sim_node.watchdog_s
 yields one ``RawSensorFrame`` per period.  Each frame is decoded by the same ``SensorDecoder``
 the bridge uses and published through ``ros_interface.sensor_messages`` in the order
 
-    /clock (sim time only), iajr/ground_truth, iajr/ir_range, iajr/contact, iajr/encoder
+    /clock (sim time only), iajr/raw_sensors, iajr/ir_range, iajr/contact, iajr/encoder,
+    iajr/ground_truth
 
 all with the frame's sample time as header stamp: **the encoder message closes a frame** (a
-controller runs on it with the latest IR and contact).  PWM commands (``iajr/pwm_cmd``) are
+controller runs on it with the latest IR and contact; the ground truth, for evaluation only,
+follows so that it does not delay the sensors; ``iajr/raw_sensors`` is the undecoded frame for
+bring-up, as the bridge publishes it).  PWM commands (``iajr/pwm_cmd``) are
 applied when they arrive and held; NaN/inf commands are refused (logged, counted, the previous
 command stays held until the watchdog), out-of-range ones clamped to +/-100 %.
 
@@ -50,9 +53,11 @@ from .hardware import SimulatedHardware, WATCHDOG_S
 from .motor import sanitize_duty
 from .params import ParameterError, RobotConfig, config_from_parameters, config_to_parameters
 from .ros_interface import (FRAME_BODY, TOPIC_CONTACT, TOPIC_DIAGNOSTICS, TOPIC_ENCODER,
-                            TOPIC_GROUND_TRUTH, TOPIC_IR_RANGE, TOPIC_PWM_CMD, command_qos,
-                            declare_and_get, declare_robot_config, diagnostic_status,
-                            make_executor, run_node, sensor_messages, sensor_qos, state_qos)
+                            TOPIC_GROUND_TRUTH, TOPIC_IR_RANGE, TOPIC_PWM_CMD,
+                            TOPIC_RAW_SENSORS, command_qos, declare_and_get,
+                            declare_robot_config, diagnostic_status, make_executor,
+                            raw_sensors_message, run_node, sensor_messages, sensor_qos,
+                            state_qos)
 from .sensor_frame import SensorDecoder
 
 from rclpy.clock import Clock, ClockType
@@ -86,9 +91,9 @@ class SimNode(Node):
 
     def __init__(self, node_name: str = 'sim_node', **kwargs):
         super().__init__(node_name, **kwargs)
-        from iajr_msgs.msg import EncoderReading, GroundTruth, PwmCommand  # noqa: F401
+        from iajr_msgs.msg import (ContactState, EncoderReading, GroundTruth, PwmCommand,
+                                   RawSensors)
         from sensor_msgs.msg import Range
-        from iajr_msgs.msg import ContactState
         from diagnostic_msgs.msg import DiagnosticArray
         from std_srvs.srv import Trigger
         from rcl_interfaces.msg import SetParametersResult
@@ -113,7 +118,7 @@ class SimNode(Node):
         self._cpr = s.encoder.counts_per_rev
         self._ir_min, self._ir_max = s.ir.min_range, s.ir.max_range
 
-        # publishers: creation order = publish order of a frame
+        # publishers (a frame is published as clock, raw, IR, contact, encoder, ground truth)
         self._clock_pub = None
         if self.sim_time:
             from rosgraph_msgs.msg import Clock as ClockMsg
@@ -122,6 +127,7 @@ class SimNode(Node):
             self._clock_pub = self.create_publisher(
                 ClockMsg, '/clock', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
         self._gt_pub = self.create_publisher(GroundTruth, TOPIC_GROUND_TRUTH, state_qos())
+        self._raw_pub = self.create_publisher(RawSensors, TOPIC_RAW_SENSORS, sensor_qos())
         self._ir_pub = self.create_publisher(Range, TOPIC_IR_RANGE, sensor_qos())
         self._contact_pub = self.create_publisher(ContactState, TOPIC_CONTACT, sensor_qos())
         self._enc_pub = self.create_publisher(EncoderReading, TOPIC_ENCODER, sensor_qos())
@@ -355,8 +361,7 @@ class SimNode(Node):
         self._was_tripped = frame.watchdog_tripped
         if self._clock_pub is not None:
             self._clock_pub.publish(self._ClockMsg(clock=stamp))
-        if self.publish_ground_truth:
-            self._gt_pub.publish(self._ground_truth_msg(stamp))
+        self._raw_pub.publish(raw_sensors_message(frame, stamp))
         self._ir_pub.publish(rng)
         self._contact_pub.publish(con)
         now = time.perf_counter()
@@ -370,6 +375,8 @@ class SimNode(Node):
             self._intervals.append(now - self._last_pub_wall)
         self._last_pub_wall = now
         self.n_frames += 1
+        if self.publish_ground_truth:   # evaluation only: after the sensors
+            self._gt_pub.publish(self._ground_truth_msg(stamp))
 
     def _ground_truth_msg(self, stamp):
         g = self.hw.ground_truth()
