@@ -15,3 +15,20 @@ os.environ.setdefault('MPLBACKEND', 'Agg')
 @pytest.fixture
 def config_dir():
     return bringup_helpers.CONFIG
+
+
+@pytest.fixture
+def spawn():
+    """spawn(*cmd) / spawn.shell(line) -> Proc; every process group is killed at teardown."""
+    sp = bringup_helpers.Spawner()
+    yield sp
+    sp.close()
+
+
+@pytest.hookimpl(hookwrapper=True)
+def pytest_runtest_makereport(item, call):
+    """Remember a failed call on the item (test_guide_workflow skips the later steps)."""
+    outcome = yield
+    rep = outcome.get_result()
+    if rep.when == 'call' and rep.failed:
+        item.bringup_call_failed = True

@@ -244,8 +244,9 @@ def _finish(points: Sequence[CalibrationPoint], cfg, args) -> int:
             _say('not written')
             return EXIT_OK
     try:
-        changes = set_parameters_file(args.config, {'sensors.ir.b': float(cal.b),
-                                                    'sensors.ir.m': float(cal.m)})
+        # 6 significant digits: far below the calibration's own uncertainty
+        changes = set_parameters_file(args.config, {'sensors.ir.b': float(f'{cal.b:.6g}'),
+                                                    'sensors.ir.m': float(f'{cal.m:.6g}')})
         cfg2 = _load_config(args.config)           # the robot loader accepts the result
     except (YamlEditError, ParameterError) as exc:
         _say(f'error: {exc}')

@@ -245,7 +245,8 @@ def plot_calibration(points: Sequence[CalibrationPoint], cal: IrCalibration, pat
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7.0, 4.5))
+    fig, (ax, ax2) = plt.subplots(2, 1, figsize=(7.0, 6.5),
+                                  gridspec_kw={'height_ratios': [3, 1.4]})
     lo = min(p.signal.minimum for p in points)
     hi = max(p.signal.maximum for p in points)
     s_lo = max(1.0, min(lo * 0.8, float(cal.signal(SENSOR_MAX_RANGE))))
@@ -260,10 +261,25 @@ def plot_calibration(points: Sequence[CalibrationPoint], cal: IrCalibration, pat
         if p.samples is not None and len(p.samples):
             ax.plot(p.samples, np.full(len(p.samples), 100 * p.height), '.', color='C1',
                     alpha=0.25, ms=3, label='samples' if i == 1 else None)
+            # each sample's distance under the fit, against the caliper height
+            err = 1000 * (cal.distance(p.samples) - p.height)
+            jitter = np.random.default_rng(i).uniform(-0.3, 0.3, len(err))
+            ax2.plot(np.full(len(err), i) + jitter, err, '.', color='C1', alpha=0.3, ms=3)
+            ax2.errorbar([i], [1000 * (float(cal.distance(p.signal.mean)) - p.height)],
+                         yerr=[1000 * abs(float(cal.distance(p.signal.mean + p.signal.std))
+                                          - float(cal.distance(p.signal.mean)))],
+                         fmt='o', color='C3', capsize=4)
         ax.errorbar([p.signal.mean], [100 * p.height], xerr=[p.signal.std], fmt='o',
                     color='C3', capsize=4,
                     label=(f'point {i}: {p.signal.mean:.1f} counts (n={p.signal.n}) at '
                            f'{100 * p.height:.2f} cm'))
+    ax2.axhline(0.0, color='C0', lw=1)
+    ax2.set_xticks(range(1, len(points) + 1))
+    ax2.set_xticklabels([f'point {i}\n{100 * p.height:.2f} cm'
+                         for i, p in enumerate(points, 1)])
+    ax2.set_xlim(0.4, len(points) + 0.6)
+    ax2.set_ylabel('sample - caliper [mm]')
+    ax2.grid(True, alpha=0.3)
     ax.axhspan(100 * SENSOR_MIN_RANGE, 100 * SENSOR_MAX_RANGE, color='0.93', zorder=0)
     ax.set_xlabel('raw signal [ADC counts]')
     ax.set_ylabel('distance [cm]')
