@@ -63,3 +63,20 @@ def test_ros2_run_both_nodes_encoder_at_100_hz_and_clean_exit(spawn):
     assert sim.popen.wait(10) == 0, sim.output
     assert 'SIGINT received' in sim.output
     assert 'Traceback' not in sim.output + ctl.output
+
+
+@pytest.mark.skipif(shutil.which('ros2') is None,
+                    reason='ros2 not on PATH: run through scripts/test (source env.sh)')
+def test_ros2_run_refuses_a_bad_parameter_with_one_clear_line(spawn):
+    params = os.path.join(CONFIG, 'basketball.yaml')
+    ctl = spawn('ros2', 'run', 'iajr_control', 'control_node', '--ros-args', '--params-file',
+                params, '-p', 'control_node.lambda:=20.0')
+    sim = spawn('ros2', 'run', 'iajr_sim', 'sim_node', '--ros-args', '--params-file', params,
+                '-p', 'sim_node.rate_hz:=-5.0')
+    assert ctl.popen.wait(20) == 2 and sim.popen.wait(20) == 2
+    ctl._t.join(5)
+    sim._t.join(5)
+    assert re.search(r"refusing to start: parameter 'control_node.lambda': lambda = 20 "
+                     r".*stability bound 9.627", ctl.output), ctl.output
+    assert "refusing to start: parameter 'sim_node.rate_hz'" in sim.output, sim.output
+    assert 'Traceback' not in ctl.output + sim.output

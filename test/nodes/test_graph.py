@@ -258,6 +258,9 @@ def _start_error(node_cls, robot, overrides):
     ({'control_node.initial_estimates': [1.0, 2.0]}, 'control_node.initial_estimates',
      ['three finite numbers']),
     ({'body.k': 1182}, 'body.k', ['decimal point']),
+    ({'control_node.rate_hz': 0.0}, 'control_node.rate_hz', ['(0, 2000]']),
+    ({'control_node.latency': 0.05}, 'control_node.latency', ['1/rate_hz = 0.01']),
+    ({'control_node.rc.timeout': 0.0}, 'control_node.rc.timeout', ['> 0 s']),
 ])
 def test_bad_control_parameter_refused_at_start(overrides, name, words):
     from iajr_control.control_node import ControlNode
@@ -401,6 +404,15 @@ def test_real_time_factor_paces_simulated_time(graph, tmp_path):
     w0, t0 = time.monotonic(), g.sim.hw.t
     g.run_until(t0 + 1.0)
     assert time.monotonic() - w0 >= 0.95 * 1.0 / 5.0
+    # at run time: another pace is taken (the timer is rebuilt); unpaced <-> paced is refused
+    from rclpy.parameter import Parameter
+    res = g.set_parameters('sim_node', [Parameter('sim_node.real_time_factor', value=2.0)])
+    assert res[0].successful
+    w0, t0 = time.monotonic(), g.sim.hw.t
+    g.run_until(t0 + 0.5)
+    assert time.monotonic() - w0 >= 0.95 * 0.5 / 2.0
+    res = g.set_parameters('sim_node', [Parameter('sim_node.real_time_factor', value=0.0)])
+    assert not res[0].successful and 'restart' in res[0].reason
     t = g.gt_arrays()['t']
     assert np.allclose(np.diff(t), 0.01, atol=1e-6) and g.sim.n_lockstep_timeouts == 0
 
@@ -433,3 +445,23 @@ def test_raw_sensors_accompany_every_frame(graph, tmp_path):
     duty = {row[0]: row[4] for row in g.gt}
     assert any(abs(raw[t].duty_applied) > 1.0 for t in common)
     assert all(raw[t].duty_applied == pytest.approx(duty[t]) for t in common if t in duty)
+
+
+def test_missing_robot_parameter_refused_at_start(tmp_path):
+    """A params file without body.k: both nodes refuse to start, naming it."""
+    import rclpy
+    from graph_harness import CONFIG, new_context
+    from iajr_control.control_node import ControlNode
+    from iajr_sim.params import ParameterError
+    from iajr_sim.sim_node import SimNode
+    text = open(os.path.join(CONFIG, 'basketball.yaml')).read()
+    bad = tmp_path / 'no_k.yaml'
+    bad.write_text('\n'.join(ln for ln in text.split('\n') if not ln.strip().startswith('k:')))
+    for cls in (SimNode, ControlNode):
+        ctx = new_context()
+        try:
+            with pytest.raises(ParameterError) as ei:
+                cls(context=ctx, cli_args=['--ros-args', '--params-file', str(bad)])
+            assert ei.value.field == 'body.k' and 'missing' in str(ei.value)
+        finally:
+            rclpy.try_shutdown(context=ctx)

@@ -153,6 +153,7 @@ class ControlNode(Node):
         self.cfg = declare_robot_config(self)
         self._p = self._declare_parameters()
         try:
+            self._check_timing(self._p)
             self.bound = sampled_bound(self.cfg, self._p['rate_hz'], self._p['latency'])
             settings, tcfg, ident = self._validate(self._p, None)
         except _Invalid as exc:
@@ -165,6 +166,11 @@ class ControlNode(Node):
         elif ident is not None:
             self.controller.load_identification(ident)
             self.ident_file_loaded = self._p['identification_file']
+            self._check_ident_robot(ident, self.ident_file_loaded)
+        elif settings.mode == 'control':
+            self.get_logger().warning(
+                'control without identification_file: using initial_estimates '
+                f'{self._p["initial_estimates"]}')
 
         # subscriptions: IR and contact before the encoder (processed first when both wait)
         self._ir_sub = self.create_subscription(Range, TOPIC_IR_RANGE, self._on_ir, sensor_qos())
@@ -244,6 +250,14 @@ class ControlNode(Node):
     def _teleop_config(p: Dict[str, Any]) -> TeleopConfig:
         return TeleopConfig(**{f: p['rc.' + f] for f in TeleopConfig.FIELDS})
 
+    @staticmethod
+    def _check_timing(p: Dict[str, Any]):
+        r, lat = p['rate_hz'], p['latency']
+        if not (math.isfinite(r) and 0.0 < r <= 2000.0):
+            _fail('rate_hz', f'must be in (0, 2000] Hz, got {r!r}')
+        if not (math.isfinite(lat) and 0.0 <= lat <= 1.0 / r):
+            _fail('latency', f'must be in [0, 1/rate_hz = {1.0 / r:g}] s, got {lat!r}')
+
     def _validate(self, p: Dict[str, Any], old_mode: Optional[str]):
         """Check a full parameter set; returns ``(settings, teleop config, identification to
         load or None)``; raises ``_Invalid`` naming the parameter."""
@@ -254,11 +268,7 @@ class ControlNode(Node):
             v = p[name]
             if ptype == 'double' and not math.isfinite(v):
                 _fail(name, f'must be a finite number, got {v!r}')
-        if not 0.0 < p['rate_hz'] <= 2000.0:
-            _fail('rate_hz', f'must be in (0, 2000] Hz, got {p["rate_hz"]!r}')
-        if not 0.0 <= p['latency'] <= 1.0 / p['rate_hz']:
-            _fail('latency', f'must be in [0, 1/rate_hz = {1.0 / p["rate_hz"]:g}] s, '
-                  f'got {p["latency"]!r}')
+        self._check_timing(p)
         w_max = self.cfg.motor.no_load_speed
         for name in ('omega_d', 'identify.omega_d'):
             if abs(p[name]) >= w_max:
@@ -341,6 +351,7 @@ class ControlNode(Node):
             self.get_logger().info(
                 f'loaded {new["identification_file"]}: a2 = {ident.a2:.5g}, a3 = '
                 f'{ident.a3:.5g}, a4 = {ident.a4:.5g}')
+            self._check_ident_robot(ident, new['identification_file'])
         elif settings.mode == 'control' and old_mode != 'control' and \
                 not new['identification_file']:
             a2, a3, a4 = self.controller.phi
@@ -349,6 +360,12 @@ class ControlNode(Node):
                 f'{a2:.5g}, a3 = {a3:.5g}, a4 = {a4:.5g}')
         if settings.mode != old_mode:
             self.get_logger().info(f'mode {old_mode} -> {settings.mode}')
+
+    def _check_ident_robot(self, ident, path):
+        if ident.robot and ident.robot not in (self.cfg.robot, 'fixed_pivot'):
+            self.get_logger().warning(
+                f'{path} was identified on the {ident.robot} robot, this is the '
+                f'{self.cfg.robot} robot: check the spinner and motor are the same')
 
     def _start_identification(self):
         a2, a3, a4 = self._p['initial_estimates']
@@ -460,6 +477,8 @@ class ControlNode(Node):
         tele = self.teleop.update(now, p['identify.omega_d'] if ident else p['omega_d'],
                                   p['identify.lambda'] if ident else p['lambda'],
                                   use_axes=mode == 'control')
+        if self._last_tele is None or tele.state != self._last_tele.state:
+            self._log_rc(tele)
         self._last_tele = tele
         s = self.controller.settings
         if mode != 'idle' and (tele.omega_d != s.omega_d or tele.lam != s.lam):
@@ -478,6 +497,18 @@ class ControlNode(Node):
             st.message = tele.message
         self._publish(msg.header.stamp, duty, st)
         self._compute.append(time.perf_counter() - w0)
+
+    def _log_rc(self, tele):
+        if not self.teleop.config.required:
+            return
+        log = self.get_logger()
+        if tele.state == 'active':
+            log.info(f'RC: dead-man held, driving (omega_d {tele.omega_d:g} rad/s, lambda '
+                     f'{tele.lam:g})')
+        elif tele.state in ('lost', 'disarmed'):
+            log.warning(f'RC: {tele.message}')
+        elif tele.state in ('spinning_down', 'released'):
+            log.info(f'RC: {tele.message or tele.state}')
 
     def _publish(self, stamp, duty: float, st):
         cmd = self._PwmCommand()

@@ -162,10 +162,9 @@ class SimNode(Node):
         self._started = False
         self._next_wall = 0.0
         self._anchor_ns = 0
+        self._timer = None
         if self.sim_time:
-            tick = (self.period / self.real_time_factor if self.real_time_factor > 0.0
-                    else max(1e-3, min(0.05, self.lockstep_timeout / 4.0)))
-            self._timer = self.create_timer(tick, self._sim_tick, clock=self._steady)
+            self._make_sim_timer()
         else:
             self._timer = self.create_timer(self.period, self._rt_tick, clock=self._steady)
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
@@ -243,6 +242,8 @@ class SimNode(Node):
                 self._reset_robot('clamp_frame changed')
             elif name in ('lockstep_timeout', 'real_time_factor', 'publish_ground_truth'):
                 setattr(self, name, v)
+        if self.sim_time and ({'lockstep_timeout', 'real_time_factor'} & set(changes)):
+            self._make_sim_timer()
         return res
 
     # ---- the robot ----------------------------------------------------------------------------
@@ -320,6 +321,15 @@ class SimNode(Node):
         elif now - self._t_published >= self.lockstep_timeout:
             self.n_lockstep_timeouts += 1
             self._advance()
+
+    def _make_sim_timer(self):
+        """Sim time: a steady-clock timer that paces (``real_time_factor`` > 0: one tick per
+        frame at that speed) or checks for lock-step timeouts (unpaced)."""
+        if self._timer is not None:
+            self.destroy_timer(self._timer)
+        tick = (self.period / self.real_time_factor if self.real_time_factor > 0.0
+                else max(1e-3, min(0.05, self.lockstep_timeout / 4.0)))
+        self._timer = self.create_timer(tick, self._sim_tick, clock=self._steady)
 
     def _controller_connected(self) -> bool:
         return (self._enc_pub.get_subscription_count() > 0
