@@ -465,3 +465,61 @@ def test_missing_robot_parameter_refused_at_start(tmp_path):
             assert ei.value.field == 'body.k' and 'missing' in str(ei.value)
         finally:
             rclpy.try_shutdown(context=ctx)
+
+
+@pytest.mark.parametrize('robot', ['fixed_pivot', 'basketball', 'tapping'])
+def test_every_config_runs_identify_then_control(graph, tmp_path, robot):
+    """Each config/*.yaml starts both nodes as written (its control_node section passes the
+    checks), identifies for 3 s and controls for 2 s with what it identified: finite duties
+    within +/-100 %, the spinner spun up in both modes."""
+    from iajr_msgs.srv import SaveIdentification, SetMode
+    g = graph(robot, sim={'sim_node.clamp_frame': True},
+              control={'control_node.mode': 'identify',
+                       'control_node.identification_file': str(tmp_path / 'id.yaml')})
+    g.run_until(3.0)
+    assert g.call(SetMode, '/control_node/set_mode', SetMode.Request(mode='idle')).success
+    assert g.call(SaveIdentification, '/control_node/save_identification',
+                  SaveIdentification.Request(path='')).success
+    from rclpy.parameter import Parameter
+    assert g.set_parameters('sim_node', [Parameter('sim_node.clamp_frame', value=False)])[
+        0].successful
+    r = g.call(SetMode, '/control_node/set_mode', SetMode.Request(mode='control'))
+    assert r.success, r.message
+    t1 = g.sim.hw.t
+    g.run_until(t1 + 2.0)
+    d = np.array([x for _, x in g.pwm])
+    assert np.all(np.isfinite(d)) and np.max(np.abs(d)) <= 100.0
+    a = g.gt_arrays()
+    wd_id = g.ctl._p['identify.omega_d']
+    sel = (a['t'] > 2.0) & (a['t'] < 3.0)
+    assert np.mean(a['w'][sel]) == pytest.approx(wd_id, rel=0.05)
+    assert np.mean(np.abs(a['w'][a['t'] > t1 + 1.0])) > 0.5 * g.ctl._p['omega_d']
+
+
+def test_diagnostics_at_1_hz_from_both_nodes(graph, tmp_path):
+    """/diagnostics (wall-clock 1 Hz): the sim's status counts frames and commands, the
+    controller's reports mode, sensor rate and the lambda bound."""
+    import time
+    from diagnostic_msgs.msg import DiagnosticArray
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    g = graph('basketball', sim={'sim_node.real_time_factor': 2.0},
+              control={'control_node.mode': 'control',
+                       'control_node.identification_file': _true_identification(tmp_path)})
+    got = []
+    g.mon.create_subscription(DiagnosticArray, '/diagnostics',
+                              lambda m: got.extend((time.monotonic(), s) for s in m.status),
+                              QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE))
+    g.spin(2.3)
+    sim = [(w, s) for w, s in got if s.name.startswith('sim_node')]
+    ctl = [(w, s) for w, s in got if s.name.startswith('control_node')]
+    assert len(sim) >= 2 and len(ctl) >= 2
+    assert 0.8 < sim[-1][0] - sim[-2][0] < 1.2            # 1 Hz
+    v = {kv.key: kv.value for kv in sim[-1][1].values}
+    assert int(v['frames']) > 100 and int(v['commands']) > 100
+    assert v['robot'] == 'basketball' and v['clock'].startswith('sim')
+    assert float(v['round_trip_p99_ms']) > 0.0 and int(v['commands_refused']) == 0
+    c = {kv.key: kv.value for kv in ctl[-1][1].values}
+    assert c['mode'] == 'control' and c['sensors_ok'] == 'True'
+    assert float(c['sensor_rate_hz']) == pytest.approx(100.0, rel=1e-6)   # stamps, sim time
+    assert float(c['lambda_bound']) == pytest.approx(9.627, abs=1e-3)
+    assert ctl[-1][1].level == b'\x00'

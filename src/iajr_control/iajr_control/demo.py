@@ -330,7 +330,7 @@ def _report(r: Dict):
     units = {'a2': '%/(rad/s)', 'a3': '%', 'a4': '%'}
     for k in ('a2', 'a3', 'a4'):
         _say(f'  {k} = {r["identified"][k]:+.5f} {units[k]:<10} true {r["true"][k]:+.5f}   '
-             f'error {r["error_relative"][k] * 100:+.2f} %'
+             f'error {r["error_relative"][k] * 100:+.3f} %'
              + (' of the gravity amplitude' if k != 'a2' else ''))
     _say(f'  ({r["estimator"]} estimator at omega_d = {r["identify_omega_d"]:g} rad/s; '
          f'encoder offset delta_theta = {r["delta_theta"]["identified"]:+.4f} rad, true '
