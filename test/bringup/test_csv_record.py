@@ -83,12 +83,14 @@ def test_float_values_round_trip_exactly(tmp_path):
 def _echo_csv():
     """tools/ros2cli's `ros2 topic echo --csv` formatter (test only: the recorder does not
     import it, tools/ros2cli is installed only where no real ros2 exists)."""
+    pytest.importorskip('rosidl_parser', reason='needs the ROS 2 environment (source env.sh)')
     sys.path.insert(0, str(bringup_helpers.REPO / 'tools' / 'ros2cli'))
     from iajr_ros2cli.msgconv import message_to_csv
     return message_to_csv
 
 
 def _messages():
+    pytest.importorskip('diagnostic_msgs', reason='needs the built workspace (source env.sh)')
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
     from iajr_msgs.msg import ControllerState, EncoderReading, GroundTruth, PwmCommand
     from sensor_msgs.msg import Joy, Range
