@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import math
 import os
+import signal
 import sys
 import time
 from dataclasses import dataclass, field
@@ -234,7 +235,7 @@ def _run_one(bench: Bench, label: str, ini, args, base: Dict[str, object]) -> Ru
                     hold=args.hold, timeout=args.timeout)
     trace = IdentificationTrace(label=label, initial=tuple(float(v) for v in ini))
     result = RunResult(label, trace.initial, 'aborted', trace)
-    info = {'last_report': None, 'waiting': False, 'left_mode': False, 'started': False}
+    info = {'last_report': None, 'left_mode': False, 'started': False}
 
     def on_state(st):
         from .ros_tools import stamp_seconds
@@ -244,20 +245,22 @@ def _run_one(bench: Bench, label: str, ini, args, base: Dict[str, object]) -> Ru
                 info['left_mode'] = True
             return
         info['started'] = True
-        active = st.enabled and st.sensors_ok
+        # estimates that cannot adapt are no evidence of convergence: disabled (dead-man),
+        # stale sensors, or a saturated command (the gradient law freezes: anti-windup)
+        active = st.enabled and st.sensors_ok and not st.saturated
         trace.add(t, st.a2, st.a3, st.a4, st.tracking_error, st.spinner_velocity, st.duty)
         if active:
             rule.update(t, (st.a2, st.a3, st.a4))
-            info['waiting'] = False
         else:
             rule.pause(t)
-            info['waiting'] = True
         if info['last_report'] is None or t - info['last_report'] >= 1.0:
             info['last_report'] = t
             rt = t - (trace.t0 or t)
             if not active:
-                why = 'RC dead-man not held' if not st.enabled else 'sensors stale'
-                _say(f'  t={rt:6.1f} s  waiting: {why} (0 %)')
+                why = ('RC dead-man not held (0 %)' if not st.enabled else
+                       'sensors stale (0 %)' if not st.sensors_ok else
+                       f'command saturated ({st.duty:+.0f} %)')
+                _say(f'  t={rt:6.1f} s  not adapting: {why}')
             else:
                 ch = rule.last_change
                 _say(f'  t={rt:6.1f} s  a2^={st.a2:8.4f}  a3^={st.a3:8.3f}  a4^={st.a4:8.3f}  '
@@ -368,6 +371,8 @@ def main(argv=None) -> int:
         except RemoteError as exc:
             _say(f'error: {exc}')
             exit_code = EXIT_FAILED
+        except KeyboardInterrupt:           # a second Ctrl-C: still spin down below
+            s.stop_requested = s.stop_requested or signal.SIGINT
         finally:
             try:
                 down = bench.spin_down()

@@ -46,12 +46,32 @@ def _is_message(v: Any) -> bool:
     return hasattr(v, 'get_fields_and_field_types')
 
 
+_FIELDS: Dict[type, Tuple[str, ...]] = {}
+
+
+def _field_names(msg) -> Tuple[str, ...]:
+    """The message's field names in order (cached per generated class: the fields of a
+    generated class never change; ``get_fields_and_field_types()`` copies a dict per call)."""
+    cls = type(msg)
+    names = _FIELDS.get(cls)
+    if names is None:
+        names = tuple(msg.get_fields_and_field_types().keys())
+        if hasattr(cls, 'SLOT_TYPES'):          # generated classes only (not test doubles)
+            _FIELDS[cls] = names
+    return names
+
+
 def _walk(msg, prefix: str, names: List[str], values: List[str]) -> None:
-    for name in msg.get_fields_and_field_types().keys():
+    for name in _field_names(msg):
         _value(getattr(msg, name), prefix + name, names, values)
 
 
 def _value(v, path: str, names: List[str], values: List[str]) -> None:
+    t = type(v)
+    if t is float or t is int or t is bool or t is str:     # the common case, first
+        names.append(path)
+        values.append(str(v))
+        return
     if isinstance(v, _ARRAYS):
         if len(v) == 0:
             names.append(path + '[]')
