@@ -44,7 +44,8 @@ def test_calibration_on_the_clamped_simulator(spawn, tmp_path):
                                   for f in ('low.json', 'range.json'))
             assert rng_mean == pytest.approx(raw_mean, abs=0.5)    # a few counts of noise / sqrt(n)
             inverted = json.loads((tmp_path / 'range.json').read_text())['samples']
-            assert all(abs(v - round(v)) < 1e-6 for v in inverted)   # the ADC counts, exactly
+            # the ADC counts, up to the float32 rounding of sensor_msgs/Range.range
+            assert all(abs(v - round(v)) < 1e-3 for v in inverted)
         sim.interrupt()
         sim.wait(10)
     p = spawn('ros2', 'run', 'iajr_bringup', 'calibrate_ir', '--config', str(robot),

@@ -24,8 +24,9 @@ signals, a signal rising with the height, a fit the robot's parameter loader wou
 Where the raw signal comes from (``--source``): ``raw`` -- ``iajr/raw_sensors``
 (``iajr_msgs/RawSensors.ir_adc``, the ADC counts as the Due sent them), published by the sim
 node and the bridge; ``range`` -- ``iajr/ir_range`` inverted with the calibration in
-``--config`` (``signal = m / (range - b)``; exact, but samples outside 4-30 cm under the old
-calibration are lost as +/-inf and refused); ``auto`` (default) -- ``raw`` when it is published.
+``--config`` (``signal = m / (range - b)``; exact up to the float32 ``Range.range``, but
+samples outside 4-30 cm under the old calibration are lost as +/-inf and refused); ``auto``
+(default) -- ``raw`` when it is published.
 """
 
 from __future__ import annotations
