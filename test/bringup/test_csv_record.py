@@ -1,7 +1,5 @@
 """Message flattening in `ros2 topic echo --csv` order and the streaming CSV writer."""
-import csv
 import math
-import os
 import sys
 
 import pytest

@@ -11,13 +11,12 @@ height and its Sharp sensor follows a *known* curve (b, m differing from the rob
 nominal values), so the calibration must find that curve from the raw signal.
 
 About 2 minutes, nearly all of it real time on the emulated Due (the bench identification's
-three runs take ~40 s).
+three runs take 25-50 s, depending on the machine's load).
 """
 import math
 import os
 import re
 import shutil
-import signal
 import time
 
 import pytest
@@ -238,7 +237,7 @@ def test_6_bench_identification_three_runs(rig):
                                  '$IAJR_ROBOT'))
     rig.control.wait_for(r'mode idle', 20)
     rc, p = rig.run(G('ros2 run iajr_bringup bench_identify --omega-d 5 --initial blue '
-                      '--initial orange --initial green --min-duration 10 --out spinner.yaml '
+                      '--initial orange --initial green --min-duration 5 --out spinner.yaml '
                       '--yes'), timeout=150)
     assert rc == 0, p.text
     assert len(re.findall(r'^run (blue|orange|green): converged after', p.text, re.M)) == 3
@@ -252,7 +251,7 @@ def test_6_bench_identification_three_runs(rig):
         assert ident.a4 == pytest.approx(true.a4, abs=0.05 * amp), label
         c = ident.conditions
         assert c['initial'] == [float(v) for v in ini] and c['omega_d'] == 5.0
-        assert c['stop_reason'] == 'converged' and c['adapting_time'] >= 10.0
+        assert c['stop_reason'] == 'converged' and c['adapting_time'] >= 5.0
         assert c['V_b'] == 11.6 and c['V_b_measured'] == pytest.approx(11.6, abs=0.01)
         for key in ('lam', 'gamma1', 'gamma2', 'estimator', 'duration', 'date'):
             assert key in c

@@ -6,7 +6,6 @@ spinner coefficients, RC not required) + the recorder + a plain subscriber node,
 ``rclpy.Context`` with discovery off (nothing else can talk to it), one executor. Every message
 the subscriber saw must be a row of the recorder's file, value for value, in order.
 """
-import math
 import os
 import time
 

@@ -2,7 +2,6 @@
 import math
 import os
 
-import numpy as np
 import pytest
 
 import bringup_helpers  # noqa: F401

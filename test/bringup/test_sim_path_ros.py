@@ -5,7 +5,6 @@ subprocesses, about 20 s."""
 import shutil
 
 import pytest
-import yaml
 
 import bringup_helpers as bh
 

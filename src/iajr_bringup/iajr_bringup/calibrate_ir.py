@@ -35,7 +35,6 @@ import argparse
 import datetime as _dt
 import json
 import math
-import os
 import sys
 import time
 from typing import List, Optional, Sequence, Tuple

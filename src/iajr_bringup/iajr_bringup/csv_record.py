@@ -26,7 +26,7 @@ import array
 import csv
 import os
 import time
-from typing import Any, Dict, List, Optional, Sequence, Tuple
+from typing import Any, Dict, List, Tuple
 
 __all__ = ['flatten', 'column_names', 'row_values', 'file_stem_for_topic', 'TopicCsv',
            'read_csv', 'TIME_COLUMN']

@@ -28,7 +28,7 @@ from __future__ import annotations
 import datetime as _dt
 import os
 import sys
-from typing import Dict, List, Optional
+from typing import Dict, List
 
 from rclpy.node import Node
 
