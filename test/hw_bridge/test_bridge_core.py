@@ -7,7 +7,7 @@ import pytest
 import hw_bridge_paths  # noqa: F401
 
 from iajr_hw_bridge import protocol as p
-from iajr_hw_bridge.bridge_core import BridgeCore, raw_frame
+from iajr_hw_bridge.bridge_core import BridgeCore, DeviceClock, raw_frame
 from iajr_hw_bridge.rc_mapping import (JOY_AXIS_CHANNEL0, JOY_AXIS_GAIN, JOY_AXIS_SPEED,
                                        JOY_BUTTON_CHANNEL0, JOY_BUTTON_ENABLE, RcMapping,
                                        RcMappingError)
@@ -89,3 +89,39 @@ def test_core_converts_to_si_decimates_rc_and_restarts_velocity_per_session():
     lost = core.process(_frame(2_010_000, 4000, 5, flags=F.INDEX_SEEN | F.RC_LOST),
                         2_010_000, 1)
     assert lost.rc_lost and lost.joy is None and core.rc_lost
+
+
+def test_device_clock_stamps_the_sample_times_not_the_jittery_arrivals():
+    c = DeviceClock(max_drift_ppm=50.0, max_lag_s=1.0)
+    base = 5_000_000_000
+    # arrivals 0.3 .. 2.3 ms after the sample, in a repeating pattern
+    late = [300_000, 2_300_000, 900_000, 1_500_000]
+    arrival = [base + 10_000_000 * k + late[k % 4] for k in range(40)]
+    stamps = [c.stamp_ns(10_000 * k, arrival[k]) for k in range(40)]
+    d = [b - a for a, b in zip(stamps, stamps[1:])]
+    # 10 ms apart to within the 50 ppm drift allowance (0.5 us), not the 2 ms arrival jitter
+    assert all(abs(x - 10_000_000) <= 1_500 for x in d)
+    assert all(s <= t for s, t in zip(stamps, arrival))        # never in the future
+    assert stamps[-4] == arrival[-4]                           # the fastest arrivals anchor it
+    # a device clock 30 ppm slow is followed (within the 50 ppm allowance)
+    c.reset()
+    arrival = [base + int(10_000_000 * k * (1 + 3e-5)) + 500_000 for k in range(1000)]
+    st = [c.stamp_ns(10_000 * k, arrival[k]) for k in range(1000)]
+    assert st[-1] == arrival[-1]
+    assert max(b - a for a, b in zip(st, st[1:])) <= 10_000_500
+    # the host clock stepped forward by 3 s: re-anchored, counted
+    c.reset()
+    c.stamp_ns(0, base)
+    assert c.stamp_ns(10_000, base + 3_010_000_000) == base + 3_010_000_000
+    assert c.reanchors == 1
+
+
+def test_core_stamps_follow_the_device_and_restart_per_session():
+    core = BridgeCore(SensorDecoder(), RcMapping())
+    a = core.process(_frame(0, 0, 0), 1_000_000, 0, arrival_ns=7_000_000_000)
+    b = core.process(_frame(10_000, 0, 0), 1_010_000, 1, arrival_ns=7_013_000_000)
+    assert abs(b.stamp_ns - a.stamp_ns - 10_000_000) <= 500   # not the 13 ms between arrivals
+    core.new_session()                 # a rebooted device: its clock starts again
+    c = core.process(_frame(0, 0, 0), 0, 0, arrival_ns=9_000_000_000)
+    assert c.stamp_ns == 9_000_000_000 and core.process(
+        _frame(0, 0, 0), 0, 1).stamp_ns is None

@@ -111,7 +111,7 @@ def diag_values(status):
 def test_publishes_the_documented_topics_with_types_qos_and_units(make_due, graph):
     due = make_due()
     g = graph(due.link)
-    assert g.spin_until(lambda: len(g.msgs["encoder"]) >= 60 and g.msgs["diag"], 3.0)
+    assert g.spin_until(lambda: len(g.msgs["encoder"]) >= 80 and g.msgs["diag"], 3.0)
     for topic, typ in ((ri.TOPIC_ENCODER, "iajr_msgs/msg/EncoderReading"),
                        (ri.TOPIC_IR_RANGE, "sensor_msgs/msg/Range"),
                        (ri.TOPIC_CONTACT, "iajr_msgs/msg/ContactState"),
@@ -127,10 +127,15 @@ def test_publishes_the_documented_topics_with_types_qos_and_units(make_due, grap
             if i.node_name == "bridge_node"]
     assert subs and subs[0].qos_profile.reliability == ReliabilityPolicy.RELIABLE
     assert subs[0].qos_profile.history in (HistoryPolicy.KEEP_LAST, HistoryPolicy.UNKNOWN)
-    # 100 Hz (host stamps), one Range and ContactState per EncoderReading
-    stamps = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9 for _, m in g.msgs["encoder"]]
-    period = (stamps[-1] - stamps[0]) / (len(stamps) - 1)
-    assert period == pytest.approx(0.010, abs=0.0005)
+    # 100 Hz, stamped at the device's sample times (10 ms apart, not the arrival jitter), never
+    # later than received (after the first frames, whose arrival may have been slowed by the
+    # start-up); one Range and ContactState per EncoderReading
+    stamps = [m.header.stamp.sec * 10 ** 9 + m.header.stamp.nanosec
+              for _, m in g.msgs["encoder"][20:]]
+    d = sorted(b - a for a, b in zip(stamps, stamps[1:]))
+    assert abs(d[len(d) // 2] - 10_000_000) <= 1_000
+    assert d[0] >= 9_000_000 and d[-1] <= 20_001_000          # (best effort: one may be lost)
+    assert stamps[-1] <= g.probe.get_clock().now().nanoseconds
     assert abs(len(g.msgs["range"]) - len(g.msgs["encoder"])) <= 2
     # units: the robot rests on its spring
     cfg = basketball()

@@ -16,7 +16,7 @@ from iajr_sim.sensor_frame import RawSensorFrame, SensorDecoder, SensorReading
 from .protocol import SensorFlag, SensorFrame
 from .rc_mapping import JoyValues, RcMapping
 
-__all__ = ["raw_frame", "BridgeCore", "ProcessedFrame"]
+__all__ = ["raw_frame", "BridgeCore", "ProcessedFrame", "DeviceClock"]
 
 
 def raw_frame(s: SensorFrame, device_time_us: int, seq: int,
@@ -32,8 +32,51 @@ def raw_frame(s: SensorFrame, device_time_us: int, seq: int,
         command_fault=bool(command_fault), seq=seq)
 
 
+class DeviceClock:
+    """Header stamps at the device's sample times: device microseconds -> host nanoseconds.
+
+    Controllers difference the stamps (the control node's speed is d(angle)/d(stamp)), so the
+    stamps must be the sample times, 10 ms apart as the firmware's schedule, not the arrival
+    times, which jitter with the serial link and the host's scheduling. ``stamp = device time +
+    offset``: the offset starts at the first frame's ``arrival - device time`` and follows the
+    fastest arrivals -- it drops at once when a frame arrives sooner (stamps are never later than
+    the arrival) and rises by at most ``max_drift_ppm`` of the elapsed device time (crystal
+    drift; so between two fastest arrivals a stamp interval is off by at most that fraction). A stamp lagging its arrival by more than ``max_lag_s`` (the host clock stepped, or
+    the device's clock runs slow, e.g. an emulator waiting for its host) re-anchors the offset
+    (counted in ``reanchors``); ``reset()`` on every new session.
+    """
+
+    def __init__(self, max_drift_ppm: float = 50.0, max_lag_s: float = 1.0):
+        self.max_drift = max_drift_ppm * 1e-6
+        self.max_lag_ns = int(max_lag_s * 1e9)
+        self.reanchors = 0
+        self.reset()
+
+    def reset(self) -> None:
+        self._offset_ns: Optional[int] = None
+        self._last_dev_us: Optional[int] = None
+
+    def stamp_ns(self, device_us: int, arrival_ns: int) -> int:
+        dev_ns = int(device_us) * 1000
+        off = int(arrival_ns) - dev_ns            # arrival latency + clock offset
+        if self._offset_ns is None:
+            self._offset_ns = off
+        elif off < self._offset_ns:
+            self._offset_ns = off                 # a faster frame: never stamp in the future
+        else:
+            if self._last_dev_us is not None and device_us > self._last_dev_us:
+                slew = int((device_us - self._last_dev_us) * 1000 * self.max_drift)
+                self._offset_ns = min(off, self._offset_ns + slew)
+            if off - self._offset_ns > self.max_lag_ns:
+                self._offset_ns = off
+                self.reanchors += 1
+        self._last_dev_us = device_us
+        return dev_ns + self._offset_ns
+
+
 @dataclass(frozen=True)
 class ProcessedFrame:
+    stamp_ns: Optional[int]       # header stamp [ns, host clock] (None without an arrival time)
     raw: RawSensorFrame
     reading: SensorReading
     joy: Optional[JoyValues]      # None: no RC message this frame (decimated, or RC lost)
@@ -46,9 +89,11 @@ class BridgeCore:
     ``rc_every``: publish RC on every n-th frame (100 Hz frames / 50 Hz RC -> 2).
     """
 
-    def __init__(self, decoder: SensorDecoder, rc: RcMapping, rc_every: int = 2):
+    def __init__(self, decoder: SensorDecoder, rc: RcMapping, rc_every: int = 2,
+                 clock: Optional[DeviceClock] = None):
         if rc_every < 1:
             raise ValueError("rc_every must be >= 1")
+        self.clock = clock or DeviceClock()
         self.decoder = decoder
         self.rc = rc
         self.rc_every = int(rc_every)
@@ -58,11 +103,15 @@ class BridgeCore:
     def new_session(self) -> None:
         """A new session (or the first): no backward difference across the gap."""
         self.decoder.velocity.reset()
+        self.clock.reset()
         self._k = 0
 
     def process(self, s: SensorFrame, device_time_us: int, seq: int,
-                command_fault: bool = False) -> ProcessedFrame:
+                command_fault: bool = False,
+                arrival_ns: Optional[int] = None) -> ProcessedFrame:
+        """``arrival_ns``: when the frame arrived, on the clock the stamps are on."""
         raw = raw_frame(s, device_time_us, seq, command_fault)
+        stamp = None if arrival_ns is None else self.clock.stamp_ns(device_time_us, arrival_ns)
         reading = self.decoder.decode(raw)
         lost = self.rc.lost(s.rc_us, s.has(SensorFlag.RC_LOST))
         self.rc_lost = lost
@@ -70,4 +119,4 @@ class BridgeCore:
         if self._k % self.rc_every == 0 and not lost:
             joy = self.rc.joy(s.rc_us, False)
         self._k += 1
-        return ProcessedFrame(raw, reading, joy, lost)
+        return ProcessedFrame(stamp, raw, reading, joy, lost)

@@ -12,7 +12,9 @@ nothing while the RC signal is lost) and ``/diagnostics`` (1 Hz); subscribes ``i
 Calibration (encoder counts per revolution, ``spinner.delta_theta``, IR ``b``/``m``/range) comes
 from the robot parameters of the same file; the node's own settings from ``bridge_node.*``.
 Messages are published from the serial thread as frames arrive, so the executor never waits on
-the port; header stamps are the node clock when the frame was read.
+the port. Header stamps are the device's sample times on the node's clock
+(``bridge_core.DeviceClock``: 10 ms apart as the firmware samples, never later than the arrival),
+because controllers difference them.
 """
 from __future__ import annotations
 
@@ -23,6 +25,7 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from iajr_msgs.msg import ContactState, EncoderReading, PwmCommand, RawSensors
 from rclpy.node import Node
+from rclpy.time import Time as RosTime
 from sensor_msgs.msg import Joy, Range
 
 from iajr_sim.params import ParameterError
@@ -135,8 +138,11 @@ class BridgeNode(Node, LinkListener):
         self.core.new_session()
 
     def on_sensor(self, frame, device_time_us, seq, rx_ns) -> None:
-        p = self.core.process(frame, device_time_us, seq, self.link.last_command_refused)
-        stamp = self.get_clock().now().to_msg()
+        # arrival on the node's clock (rx_ns is the link's monotonic clock)
+        arrival = self.get_clock().now().nanoseconds - (time.monotonic_ns() - rx_ns)
+        p = self.core.process(frame, device_time_us, seq, self.link.last_command_refused,
+                              arrival)
+        stamp = RosTime(nanoseconds=p.stamp_ns, clock_type=self.get_clock().clock_type).to_msg()
         enc, rng, con = sensor_messages(p.reading, p.raw, stamp, self.counts_per_rev,
                                         self.ir_min, self.ir_max)
         # the sim node's order: the encoder message closes a frame (controllers run on it)
@@ -203,6 +209,7 @@ class BridgeNode(Node, LinkListener):
         values["published_frames"] = self.published_frames
         values["published_rc"] = self.published_rc
         values["rc_signal"] = {None: "unknown", True: "lost", False: "ok"}[self._rc_lost]
+        values["stamp_reanchors"] = self.core.clock.reanchors
         arr = DiagnosticArray()
         arr.header.stamp = self.get_clock().now().to_msg()
         arr.status = [diagnostic_status(f"{self.get_name()}: serial link", self.link.hardware_id,
@@ -222,7 +229,10 @@ class BridgeNode(Node, LinkListener):
 
 
 def main(args=None):
-    return run_node(BridgeNode, NODE_NAME, args)
+    from iajr_sim import ros_interface
+    # the nodes' common executor where ros_interface provides one (EventsExecutor)
+    return run_node(BridgeNode, NODE_NAME, args,
+                    executor_factory=getattr(ros_interface, "make_executor", None))
 
 
 if __name__ == "__main__":
