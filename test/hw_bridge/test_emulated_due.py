@@ -192,8 +192,9 @@ def cli(tmp_path, firmware_lib):
 
 def test_command_line_prints_the_device_unplugs_on_signals_and_exits_cleanly(cli, tmp_path):
     link = str(tmp_path / "due")
+    truth = tmp_path / "truth.csv"
     proc = cli("--config", str(CONFIG), "--link", link, "--status-period", "0",
-               "--ros-args", "-p", "x:=1")
+               "--ground-truth", str(truth), "--ros-args", "-p", "x:=1")
     line = proc.stdout.readline()
     assert line.startswith("emulated Due ready on /dev/") and f"pid {proc.pid}" in line
     dev = line.split(" on ")[1].split()[0]
@@ -215,6 +216,13 @@ def test_command_line_prints_the_device_unplugs_on_signals_and_exits_cleanly(cli
     out = proc.stdout.read()
     assert "unplugged" in out and "plugged in" in out and "stopped" in out
     assert not os.path.lexists(link)
+    # the ground truth at 100 Hz: the robot at rest on its spring the whole time
+    rows = truth.read_text().splitlines()
+    assert rows[0] == "t,body_height,in_contact,spinner_angle,spinner_velocity,duty_percent"
+    t = [float(r.split(",")[0]) for r in rows[1:]]
+    assert len(t) >= 20 and all(abs((b - a) - 0.01) < 1e-6 for a, b in zip(t, t[1:]))
+    y = {round(float(r.split(",")[1]), 4) for r in rows[1:]}
+    assert y == {round(basketball().body.S_f - 9.81 * 1.8 / 1182.0, 4)}
 
 
 def test_command_line_refuses_a_bad_config_naming_the_parameter(cli, tmp_path):

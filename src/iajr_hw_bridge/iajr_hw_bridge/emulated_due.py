@@ -24,6 +24,7 @@ Command line::
 
     emulated_due --config config/basketball.yaml [--link /tmp/iajr_due] [--seed N]
                  [--rc 1500,1500,1000,1500,2000,1500] [--tick-ms 1.0] [--status-period 5]
+                 [--ground-truth truth.csv]
 
 prints ``emulated Due ready on /dev/pts/N`` (and the link), then a status line every few
 seconds; Ctrl-C or SIGTERM exit cleanly (0). In-process (tests)::
@@ -435,7 +436,29 @@ def _parser() -> argparse.ArgumentParser:
     ap.add_argument("--tick-ms", type=float, default=1.0, help="emulator step [ms] (1.0)")
     ap.add_argument("--status-period", type=float, default=5.0,
                     help="print a status line every this many seconds (0: never)")
+    ap.add_argument("--ground-truth", metavar="CSV",
+                    help="write the simulator's ground truth at 100 Hz to this CSV file (t [s], "
+                         "body_height [m], in_contact, spinner_angle [rad], spinner_velocity "
+                         "[rad/s], duty_percent) for evaluation; never seen by the bridge")
     return ap
+
+
+GROUND_TRUTH_COLUMNS = ("t", "body_height", "in_contact", "spinner_angle", "spinner_velocity",
+                        "duty_percent")
+
+
+def ground_truth_recorder(fh, every: int = 10):
+    """A tick hook writing the ground truth to ``fh`` (CSV) every ``every`` ticks."""
+    fh.write(",".join(GROUND_TRUTH_COLUMNS) + "\n")
+
+    def hook(due: EmulatedDue) -> None:
+        if due.stats["ticks"] % every:
+            return
+        gt = due.hw.sim.ground_truth()
+        fh.write(f"{due.t:.6f},{gt['body_height']:.9g},{int(bool(gt['in_contact']))},"
+                 f"{gt['spinner_angle']:.9g},{gt['spinner_velocity']:.9g},"
+                 f"{due.hw.applied_duty():.6g}\n")
+    return hook
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
@@ -456,6 +479,15 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     except Exception as exc:  # noqa: BLE001 - e.g. the firmware library cannot be built
         print(f"emulated_due: {exc}", file=sys.stderr)
         return 2
+    truth = None
+    if args.ground_truth:
+        try:
+            truth = open(args.ground_truth, "w", encoding="utf-8")
+        except OSError as exc:
+            print(f"emulated_due: --ground-truth: {exc}", file=sys.stderr)
+            due.stop()
+            return 2
+        due.add_tick_hook(ground_truth_recorder(truth, max(1, round(10_000 / due.tick_us))))
     requests: List[str] = []
     wake = threading.Event()
 
@@ -496,6 +528,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                     f"body height {gt['body_height']:.3f} m")
     finally:
         due.stop()
+        if truth is not None:
+            truth.close()
         log("stopped")
 
 
