@@ -95,9 +95,9 @@ class Recorder(LinkListener):
 def make_due(tmp_path, firmware_lib):
     dues = []
 
-    def make(**kw):
+    def make(cfg=None, **kw):
         kw.setdefault("link", str(tmp_path / f"due{len(dues)}"))
-        due = EmulatedDue(basketball(), **kw)
+        due = EmulatedDue(cfg or basketball(), **kw)
         dues.append(due)
         due.start()
         return due

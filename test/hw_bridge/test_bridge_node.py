@@ -22,7 +22,7 @@ from sensor_msgs.msg import Joy, Range  # noqa: E402
 
 from iajr_hw_bridge.bridge_node import BridgeNode  # noqa: E402
 from iajr_sim import ros_interface as ri  # noqa: E402
-from iajr_sim.params import ParameterError  # noqa: E402
+from iajr_sim.params import ParameterError, load_config  # noqa: E402
 
 pytestmark = pytest.mark.ros
 
@@ -32,10 +32,10 @@ DOMAIN = int(os.environ.get("ROS_DOMAIN_ID") or random.randint(150, 230))
 class Graph:
     """One context, the bridge node, a probe node (subscriptions + PWM publisher), an executor."""
 
-    def __init__(self, port, extra=()):
+    def __init__(self, port, extra=(), config=CONFIG):
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=DOMAIN,
-                   args=["--ros-args", "--params-file", str(CONFIG),
+                   args=["--ros-args", "--params-file", str(config),
                          "-p", f"bridge_node.port:={port}", *extra])
         self.bridge = None
         self.probe = rclpy.create_node("probe", context=self.ctx)
@@ -88,8 +88,8 @@ class Graph:
 def graph():
     graphs = []
 
-    def make(port, extra=(), start=True):
-        g = Graph(port, extra)
+    def make(port, extra=(), start=True, config=CONFIG):
+        g = Graph(port, extra, config)
         graphs.append(g)
         if start:
             g.start_bridge()
@@ -280,3 +280,18 @@ def test_bad_parameters_are_refused_naming_the_parameter(graph, override, name, 
     with pytest.raises(ParameterError) as e:
         g.start_bridge()
     assert name in str(e.value)
+
+
+@pytest.mark.parametrize("robot", ["fixed_pivot", "tapping"])
+def test_the_other_robots_run_over_the_bridge_too(make_due, graph, robot):
+    config = CONFIG.parent / f"{robot}.yaml"
+    cfg = load_config(config)
+    due = make_due(cfg)
+    g = graph(due.link, config=config)
+    assert g.spin_until(lambda: len(g.msgs["encoder"]) >= 10, 2.0)
+    g.spin_for(0.3, duty=40.0)
+    assert due.ground_truth()["spinner_velocity"] > 1.0
+    rng = g.msgs["range"][-1][1]
+    assert (rng.min_range, rng.max_range) == pytest.approx((cfg.sensors.ir.min_range,
+                                                            cfg.sensors.ir.max_range))
+    assert g.msgs["encoder"][-1][1].angular_velocity > 1.0

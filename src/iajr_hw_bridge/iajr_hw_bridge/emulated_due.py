@@ -522,10 +522,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
                 next_status += args.status_period
                 s = due.snapshot()
                 gt = due.ground_truth()
+                h = gt.get("body_height", math.nan)
                 log(f"t={s['t']:.1f} s, {'plugged' if s['plugged'] else 'unplugged'}, "
                     f"firmware {s['state'] or 'off'}, duty {s['duty_percent']:+.1f} %, "
-                    f"spinner {gt['spinner_velocity']:+.1f} rad/s, "
-                    f"body height {gt['body_height']:.3f} m")
+                    f"spinner {gt['spinner_velocity']:+.1f} rad/s"
+                    + (f", body height {h:.3f} m" if math.isfinite(h) else ""))
     finally:
         due.stop()
         if truth is not None:
