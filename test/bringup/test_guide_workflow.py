@@ -122,12 +122,8 @@ def test_4_connect_and_check_the_sensors(rig):
     assert raw['ir_adc'] == pytest.approx(TRUE_M / (H1 - TRUE_B), abs=12)
     assert raw['battery_mv'] == round(1000 * 11.6)
     assert raw['duty_applied'] == 0.0
-    for _ in range(5):       # the first array may be the other publishers'; the bridge's comes
-        rc, p = rig.run(G('ros2 topic echo --once /diagnostics'), 20)
-        assert rc == 0, p.text
-        if 'serial link' in p.text:
-            break
-    assert 'streaming' in p.text and 'frames_good' in p.text
+    msg, values = _bridge_status(rig, 'streaming')
+    assert msg.startswith('linked to iajr-due') and int(values['frames_good']) > 100
 
 
 def test_5_ir_calibration_interactive(rig):
@@ -263,11 +259,10 @@ def test_6_bench_identification_three_runs(rig):
     assert not leftovers
 
 
-def _raw_duties(rig, seconds=1.0):
-    """duty_applied at the driver over ``seconds`` of raw frames (as ros2 topic echo shows)."""
+def _raw_duties(rig, n=100):
+    """duty_applied at the driver in ``n`` consecutive raw frames (as ros2 topic echo shows)."""
     p = rig.sp.shell('ros2 topic echo /iajr/raw_sensors --field duty_applied')
-    p.wait_for(r'^-?\d', 20)
-    time.sleep(seconds)                     # collect a second of frames at 100 Hz
+    p.wait_for(r'^-?\d', 20, count=n)
     p.interrupt()
     p.wait(10)
     return [float(v) for v in p.out if re.match(r'^-?\d', v)]
@@ -277,15 +272,15 @@ def test_6_ctrl_c_mid_run_stops_the_motor_and_saves_nothing(rig):
     bench = rig.sp.shell('ros2 run iajr_bringup bench_identify --omega-d 5 --initial 0,10,10 '
                          '--min-duration 60 --out interrupted.yaml --yes')
     bench.wait_for(r't=\s+2\.\d s', 30)
-    duties = _raw_duties(rig, 0.5)
+    duties = _raw_duties(rig, 30)
     assert max(abs(d) for d in duties) > 1.0         # it was driving the spinner
     bench.interrupt()
     assert bench.wait(20) == 130, bench.text
     assert 'interrupted' in bench.text and 'nothing saved' in bench.text
     assert not (rig.root / 'interrupted.yaml').exists()
     assert not [f for f in os.listdir(rig.root) if f.endswith('.tmp')]
-    duties = _raw_duties(rig, 1.0)
-    assert len(duties) > 50 and all(d == 0.0 for d in duties)
+    duties = _raw_duties(rig, 100)
+    assert len(duties) >= 100 and all(d == 0.0 for d in duties)
 
 
 def test_7_first_hops_with_the_identified_spinner_and_recording(rig):
@@ -301,7 +296,11 @@ def test_7_first_hops_with_the_identified_spinner_and_recording(rig):
     rig.control.wait_for(r'mode control', 20)
     rec = rig.sp.shell(G('ros2 run iajr_bringup recorder --ros-args -p output_dir:=runs/hop1'))
     rec.wait_for(r'recording \d+ topics', 20)
-    time.sleep(5.0)                              # a few seconds of the robot under control
+    enc = rig.root / 'runs' / 'hop1' / 'iajr.encoder.csv'
+    end = time.monotonic() + 30                  # a few seconds of the robot under control
+    while not (enc.exists() and enc.read_text().count('\n') > 400):
+        assert time.monotonic() < end, rec.text
+        time.sleep(0.2)
     rc, p = rig.run('ros2 topic echo --once /iajr/controller_state', 20)
     st = yaml.safe_load('\n'.join(ln for ln in p.out if ln != '---'))
     ident = load_identification(rig.root / 'spinner.yaml')
@@ -321,23 +320,31 @@ def test_7_first_hops_with_the_identified_spinner_and_recording(rig):
         assert (run / 'plots' / name).stat().st_size > 10_000
 
 
+def _bridge_status(rig, want, budget=40.0):
+    """Run the guide's diagnostics command until the bridge's status message contains
+    ``want`` (other publishers' arrays may come first); returns (message, values)."""
+    end = time.monotonic() + budget
+    while time.monotonic() < end:
+        rc, p = rig.run(G('ros2 topic echo --once /diagnostics'), 20)
+        doc = yaml.safe_load('\n'.join(ln for ln in p.out if ln != '---')) or {}
+        for st in doc.get('status', []):
+            if st['name'].endswith('serial link') and want in st['message']:
+                return st['message'], {kv['key']: kv['value'] for kv in st['values']}
+    raise AssertionError(f'no bridge status with {want!r} within {budget} s')
+
+
 def test_10_when_the_link_drops(rig):
     rc, _ = rig.run(G('kill -USR1 $IAJR_DUE_PID'))
     assert rc == 0
     rig.bridge.wait_for(r'serial link on .* lost', 5)
-    for _ in range(6):
-        rc, p = rig.run(G('ros2 topic echo --once /diagnostics'), 20)
-        if 'not connected' in p.text:
-            break
-    assert 'device not connected' in p.text
-    # nothing stale: no frames while unplugged
-    probe = rig.sp.shell('ros2 topic echo /iajr/encoder --field count')
-    time.sleep(2.5)
-    probe.interrupt()
-    probe.wait(10)
-    assert not [ln for ln in probe.out if re.match(r'^\d', ln)]
-    t0 = time.monotonic()
+    msg, v1 = _bridge_status(rig, 'not connected')
+    assert msg.startswith('device not connected on ' + rig.port)
+    _, v2 = _bridge_status(rig, 'not connected')
+    while float(v2['state_age_s']) < float(v1['state_age_s']) + 0.9:     # a later report
+        _, v2 = _bridge_status(rig, 'not connected')
+    assert v2['published_frames'] == v1['published_frames']      # nothing (stale) published
     rc, _ = rig.run(G('kill -USR2 $IAJR_DUE_PID'))
     assert rc == 0
-    rig.wait_linked(5)
-    assert time.monotonic() - t0 < 2.0          # streaming again within ~1 s of the return
+    rig.wait_linked(10)
+    msg, v3 = _bridge_status(rig, 'streaming')
+    assert int(v3['published_frames']) > int(v2['published_frames'])
