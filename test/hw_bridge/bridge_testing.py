@@ -104,7 +104,9 @@ def make_due(tmp_path, firmware_lib):
 
     yield make
     for d in dues:
+        alive = d._thread is not None and d._thread.is_alive()
         d.stop()
+        assert d.error is None and alive, f"the emulator's loop died: {d.error!r}"
 
 
 @pytest.fixture

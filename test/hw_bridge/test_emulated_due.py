@@ -45,6 +45,14 @@ class Host:
                 next_cmd += period
             time.sleep(0.001)
 
+    def wait_linked(self, timeout=3.0):
+        """Pump until the session is up (a condition, not a fixed time: the machine may be busy)."""
+        deadline = time.monotonic() + timeout
+        while not self.s.linked and time.monotonic() < deadline:
+            self.pump(0.005)
+        assert self.s.linked, "no HELLO reply from the emulated Due"
+        return self
+
     def sensors(self):
         return [(t, f.message) for t, f in self.frames if isinstance(f.message, p.SensorFrame)]
 
@@ -55,6 +63,7 @@ class Host:
 def test_handshake_streaming_and_commands_move_the_robot(make_due):
     due = make_due()
     host = Host(due.port)
+    host.wait_linked()
     try:
         host.pump(0.3)
         assert host.s.linked and host.s.device_hello.name == "iajr-due"
@@ -89,6 +98,7 @@ def test_watchdog_brings_the_output_to_zero_within_100_ms_of_the_last_command(ma
                                               d.core.status().cmd_accepted if d.core else 0,
                                               d.hw.applied_duty())))
     host = Host(due.port)
+    host.wait_linked()
     try:
         host.pump(0.3, command=40.0)
         host.pump(0.3)                      # heartbeats only: they do not feed the watchdog
@@ -107,6 +117,7 @@ def test_watchdog_brings_the_output_to_zero_within_100_ms_of_the_last_command(ma
 def test_unplug_powers_off_and_replug_boots_a_fresh_core(make_due):
     due = make_due()
     host = Host(due.port)
+    host.wait_linked()
     host.pump(0.3, command=60.0)
     assert due.snapshot()["duty_percent"] == 60.0
     due.unplug()
@@ -118,6 +129,7 @@ def test_unplug_powers_off_and_replug_boots_a_fresh_core(make_due):
     due.replug()
     assert os.path.realpath(due.link) == due.device_path
     host = Host(due.port)
+    host.wait_linked()
     try:
         host.pump(0.2)
         assert host.s.linked and host.s.device_hello.reset_cause_name == "power-on"
@@ -132,6 +144,7 @@ def test_unplug_powers_off_and_replug_boots_a_fresh_core(make_due):
 def test_unplug_without_power_keeps_the_core_running_until_its_link_timeout(make_due):
     due = make_due()
     host = Host(due.port)
+    host.wait_linked()
     host.pump(0.2, command=30.0)
     host.close()
     due.unplug(power_off=False)
@@ -144,6 +157,7 @@ def test_unplug_without_power_keeps_the_core_running_until_its_link_timeout(make
 def test_garbage_from_the_line_reaches_the_host_and_frames_survive(make_due):
     due = make_due()
     host = Host(due.port)
+    host.wait_linked()
     try:
         host.pump(0.1)
         for k in range(20):
@@ -200,6 +214,7 @@ def test_command_line_prints_the_device_unplugs_on_signals_and_exits_cleanly(cli
     dev = line.split(" on ")[1].split()[0]
     assert os.path.realpath(link) == dev
     host = Host(link)
+    host.wait_linked()
     host.pump(0.1)
     assert host.s.linked
     os.kill(proc.pid, signal.SIGUSR1)
@@ -208,6 +223,7 @@ def test_command_line_prints_the_device_unplugs_on_signals_and_exits_cleanly(cli
     os.kill(proc.pid, signal.SIGUSR2)
     assert wait_until(lambda: os.path.exists(link), 2.0)
     host = Host(link)
+    host.wait_linked()
     host.pump(0.1)
     assert host.s.linked
     host.close()

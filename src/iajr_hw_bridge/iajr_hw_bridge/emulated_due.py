@@ -101,6 +101,7 @@ class EmulatedDue:
         self._muted = False
         self._t_us = 0                          # emulated time since start [us]
         self._hooks: List[Callable[["EmulatedDue"], None]] = []
+        self.error: Optional[BaseException] = None   # what ended the loop, if anything did
         self.stats = {"ticks": 0, "late_jumps": 0, "bytes_to_host": 0, "bytes_from_host": 0,
                       "bytes_lost_unplugged": 0, "bytes_lost_muted": 0, "unplugs": 0,
                       "replugs": 0, "boots": 0}
@@ -169,6 +170,7 @@ class EmulatedDue:
             if not self.plugged:
                 return
             self._close_pty()
+            self._wake()
             self.stats["unplugs"] += 1
             if power_off and self.core is not None:
                 self.core.close()
@@ -379,7 +381,10 @@ class EmulatedDue:
                     self._write_host()
                     fds = [self._wake_r] + ([self._master] if self._master is not None else [])
                 wait = max(0.0, (self._t_us + tick) / 1e6 - (time.monotonic() - t0))
-                r, _, _ = select.select(fds, [], [], wait)
+                try:
+                    r, _, _ = select.select(fds, [], [], wait)
+                except (OSError, ValueError):
+                    r = []          # the pty was closed meanwhile (unplug): next round
                 if self._wake_r in r:
                     try:
                         while os.read(self._wake_r, 4096):
@@ -387,6 +392,7 @@ class EmulatedDue:
                     except OSError:
                         pass
         except Exception as exc:  # noqa: BLE001 - report, leave the motor at 0
+            self.error = exc
             self.log(f"emulator loop failed: {exc!r}")
             with self._lock:
                 self.hw.drive(0.0)
