@@ -225,6 +225,7 @@ def run_over_serial(ident_file, tmp_path, procs):
     return a, log
 
 
+@pytest.mark.slow      # ~20 s: 15 s of real time for the limit cycle to settle (see above)
 def test_jump_height_over_emulated_serial_matches_the_sim_node_within_5_percent(
         ident_file, tmp_path, procs, firmware_lib):
     sim = run_sim_node(ident_file)
