@@ -1,5 +1,5 @@
-"""The bridge node in-process with rclpy (a fresh Context per test) against the emulated Due over
-a real pty: the documented topics with their types, QoS and SI units, PWM commands (refused ones
+"""The bridge node in-process with rclpy (a fresh Context per test, DDS discovery off: nothing
+outside this process is seen) against the emulated Due over a real pty: the documented topics with their types, QoS and SI units, PWM commands (refused ones
 never on the wire), the firmware watchdog through the whole path, RC -> Joy, /diagnostics
 through unplug/replug, safe stop and refused parameters."""
 import math
@@ -34,9 +34,17 @@ class Graph:
 
     def __init__(self, port, extra=(), config=CONFIG):
         self.ctx = Context()
-        rclpy.init(context=self.ctx, domain_id=DOMAIN,
-                   args=["--ros-args", "--params-file", str(config),
-                         "-p", f"bridge_node.port:={port}", *extra])
+        old = os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE")
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"    # in-process only: no cross-talk
+        try:
+            rclpy.init(context=self.ctx, domain_id=DOMAIN,
+                       args=["--ros-args", "--params-file", str(config),
+                             "-p", f"bridge_node.port:={port}", *extra])
+        finally:
+            if old is None:
+                os.environ.pop("ROS_AUTOMATIC_DISCOVERY_RANGE")
+            else:
+                os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = old
         self.bridge = None
         self.probe = rclpy.create_node("probe", context=self.ctx)
         self.ex = SingleThreadedExecutor(context=self.ctx)
