@@ -32,7 +32,7 @@ from iajr_sim.params import ParameterError
 from iajr_sim.ros_interface import (TOPIC_CONTACT, TOPIC_DIAGNOSTICS, TOPIC_ENCODER,
                                     TOPIC_IR_RANGE, TOPIC_PWM_CMD, TOPIC_RAW_SENSORS, TOPIC_RC,
                                     command_qos, declare_and_get, declare_robot_config,
-                                    diagnostic_status, raw_sensors_message, run_node,
+                                    diagnostic_status, make_executor, raw_sensors_message, run_node,
                                     sensor_messages, sensor_qos, state_qos)
 from iajr_sim.sensor_frame import SensorDecoder
 
@@ -229,10 +229,8 @@ class BridgeNode(Node, LinkListener):
 
 
 def main(args=None):
-    from iajr_sim import ros_interface
-    # the nodes' common executor where ros_interface provides one (EventsExecutor)
-    return run_node(BridgeNode, NODE_NAME, args,
-                    executor_factory=getattr(ros_interface, "make_executor", None))
+    # the nodes' common executor (EventsExecutor unless IAJR_EXECUTOR says otherwise)
+    return run_node(BridgeNode, NODE_NAME, args, executor_factory=make_executor)
 
 
 if __name__ == "__main__":
