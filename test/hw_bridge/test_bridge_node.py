@@ -1,6 +1,7 @@
 """The bridge node in-process with rclpy (a fresh Context per test, DDS discovery off: nothing
-outside this process is seen) against the emulated Due over a real pty: the documented topics with their types, QoS and SI units, PWM commands (refused ones
-never on the wire), the firmware watchdog through the whole path, RC -> Joy, /diagnostics
+outside this process is seen) against the emulated Due over a real pty: the documented topics
+with their types, QoS and SI units, PWM commands (refused ones never on the wire), the firmware
+watchdog through the whole path, RC -> Joy, /diagnostics
 through unplug/replug, safe stop and refused parameters."""
 import math
 import os

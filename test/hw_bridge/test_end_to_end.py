@@ -4,9 +4,11 @@ a steady jump height within 5 % of the same run with the sim node.
 Hardware path, in real time, each in its own process as in use: ``emulated_due`` (iajr_sim
 physics + the firmware core behind a pty) <-> ``ros2 run iajr_hw_bridge bridge_node`` <->
 ``ros2 run iajr_control control_node``. Reference: sim node + control node in this process,
-lock-stepped on simulated time (deterministic, fast). Both: config/basketball.yaml, control mode (FL + spring
-compensator, thesis 3.3-3.4) with the true spinner coefficients (iajr_control.plant.spinner_plant)
-as the identification file, RC not required, 15 s from the first command.
+lock-stepped on simulated time (deterministic, fast). Both: config/basketball.yaml, control mode
+(FL + spring compensator, thesis 3.3-3.4) with the true spinner coefficients
+(iajr_control.plant.spinner_plant) as the identification file, RC not required, 15 s from the
+first command. The bridge stamps the frames at the device's sample times; with arrival-time
+stamps the controller's speed (d angle / d stamp) is noisy and the apexes scatter by several mm.
 
 Jump height = spring-foot clearance at the apex, y_apex - S_f, from each run's ground truth (the
 sim node's iajr/ground_truth; the emulator's --ground-truth CSV, which the bridge never sees);

@@ -41,10 +41,11 @@ class DeviceClock:
     offset``: the offset starts at the first frame's ``arrival - device time`` and follows the
     fastest arrivals -- it drops at once when a frame arrives sooner (stamps are never later than
     the arrival) and rises by at most ``max_drift_ppm`` of the elapsed device time (crystal
-    drift; so between two fastest arrivals a stamp interval is off by at most that fraction). A stamp lagging its arrival by more than ``max_lag_s`` (the host clock stepped, or
-    the device's clock runs slow, e.g. an emulator waiting for its host) re-anchors the offset
-    (counted in ``reanchors``); ``reset()`` on every new session.
-    """
+    drift; between two fastest arrivals a stamp interval is off by at most that fraction). A
+    stamp lagging its arrival by more than ``max_lag_s`` (the host clock stepped, or the device's
+    clock runs slow) re-anchors the offset (counted in ``reanchors``); ``reset()`` on every new
+    session.
+    """"""
 
     def __init__(self, max_drift_ppm: float = 50.0, max_lag_s: float = 1.0):
         self.max_drift = max_drift_ppm * 1e-6

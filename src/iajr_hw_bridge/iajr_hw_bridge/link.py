@@ -79,7 +79,7 @@ class LinkConfig:
     baud: int = DEFAULT_BAUD                  # 250000 (programming port); native USB ignores it
     exclusive: bool = True                    # advisory lock: a second opener fails clearly
     reconnect_period_s: float = 0.2           # retry opening the port this often
-    stale_timeout_s: float = 0.25             # LINKED without a SENSOR frame this long: re-handshake
+    stale_timeout_s: float = 0.25             # linked, no SENSOR frame this long: handshake again
     write_timeout_s: float = 0.05             # a write blocked this long counts as a lost link
     expected_counts_per_rev: Optional[int] = None   # refuse a device reporting another value
     host_name: str = "iajr-hst"
