@@ -2,8 +2,9 @@
 """Benchmark of the hardware bridge (issue 6): latency from a SENSOR frame read off the port to
 its messages published (p50/p99), and from the sample (the header stamp: the device's sample
 time on the host clock, anchored on the fastest arrivals) to a subscriber in another node; the
-heartbeat round trip through the pty; the per-frame cost of the ROS-free pipeline (decode -> RawSensorFrame ->
-SensorDecoder -> RC mapping) and with the message construction; the emulated Due's tick cost.
+heartbeat round trip through the pty; the per-frame cost of the ROS-free pipeline (decode ->
+RawSensorFrame -> SensorDecoder -> RC mapping) and with the message construction; the emulated
+Due's tick cost.
 
     source env.sh && python bench/bench_bridge.py [--seconds 5] [--json out.json]
 

@@ -45,7 +45,7 @@ class DeviceClock:
     stamp lagging its arrival by more than ``max_lag_s`` (the host clock stepped, or the device's
     clock runs slow) re-anchors the offset (counted in ``reanchors``); ``reset()`` on every new
     session.
-    """"""
+    """
 
     def __init__(self, max_drift_ppm: float = 50.0, max_lag_s: float = 1.0):
         self.max_drift = max_drift_ppm * 1e-6
