@@ -51,6 +51,8 @@ def fake_prefix(tmp_path):
             sys.exit(40 + signum)
         signal.signal(signal.SIGINT, handler)
         signal.signal(signal.SIGTERM, handler)
+        signal.signal(signal.SIGUSR1, handler)
+        signal.signal(signal.SIGUSR2, handler)
         print('READY', os.getpid(), flush=True)
         while True:
             time.sleep(0.05)
@@ -159,7 +161,8 @@ def test_run_exit_codes(ros2_all, fake_prefix):
     assert interrupted.stdout == '[ros2run]: Interrupt\n'
 
 
-@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT])
+@pytest.mark.parametrize('signum', [signal.SIGTERM, signal.SIGINT, signal.SIGUSR1,
+                                    signal.SIGUSR2])
 def test_run_forwards_signals_to_the_child(ros2_bg, fake_prefix, signum):
     _, env = fake_prefix
     p = ros2_bg('run', 'fakepkg', 'traps', env=env)

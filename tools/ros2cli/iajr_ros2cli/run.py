@@ -18,7 +18,9 @@ import subprocess
 from .pkg import PackageNotFound, get_executable_paths
 
 ROS2RUN_MSG_PREFIX = '[ros2run]:'
-_FORWARDED = (signal.SIGINT, signal.SIGTERM)
+# SIGINT/SIGTERM as ros2cli should (Jazzy's ros2 run does not forward SIGTERM); SIGUSR1/2 too, so
+# tools driven by user signals (the emulated Due's unplug/replug) work through `ros2 run`.
+_FORWARDED = (signal.SIGINT, signal.SIGTERM, signal.SIGUSR1, signal.SIGUSR2)
 # si_code values from <asm-generic/siginfo.h>: sent by kill()/tgkill()/sigqueue() vs kernel
 _SI_KERNEL = 0x80
 
