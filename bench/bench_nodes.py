@@ -17,7 +17,9 @@ SingleThreadedExecutor):
 * **period jitter** of the 100 Hz sensor topics: |interval - 10 ms|, p99, at the publisher
   (sim /diagnostics) and at the observer;
 * **CPU** of each node process (utime + stime from /proc over the measurement window), in %
-  of one core.
+  of one core.  The nodes build ground truth, raw frames and controller state only while
+  someone subscribes; the third column (``+watched``) subscribes to those too.
+
 
 Targets: p99 latency <= 2 ms, p99 period error <= 0.5 ms, each node <= 15 % of one core.
 A third table gives the in-process lock-step speed on simulated time (frames per second of
@@ -94,7 +96,7 @@ def pct(a, q):
     return float(np.percentile(np.asarray(a, dtype=float), q)) if len(a) else float('nan')
 
 
-def two_process(executor, seconds, warmup=3.0):
+def two_process(executor, seconds, warmup=3.0, watch=False):
     import rclpy
     from rclpy.node import Node
     from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -131,6 +133,15 @@ def two_process(executor, seconds, warmup=3.0):
         node.create_subscription(PwmCommand, 'iajr/pwm_cmd', on_pwm, command_qos())
         node.create_subscription(DiagnosticArray, '/diagnostics', on_diag,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE))
+        if watch:      # a user watching everything: the nodes build every message
+            from iajr_msgs.msg import ControllerState, GroundTruth, RawSensors
+            from iajr_sim.ros_interface import state_qos
+            node.create_subscription(GroundTruth, 'iajr/ground_truth', lambda m: None,
+                                     state_qos())
+            node.create_subscription(ControllerState, 'iajr/controller_state',
+                                     lambda m: None, state_qos())
+            node.create_subscription(RawSensors, 'iajr/raw_sensors', lambda m: None,
+                                     sensor_qos())
         from iajr_sim.ros_interface import make_executor
         ex = make_executor()
         ex.add_node(node)
@@ -170,7 +181,8 @@ def two_process(executor, seconds, warmup=3.0):
     err = [abs(b - a - 0.01) * 1e3 for a, b in zip(order, order[1:])]
     span = w1 - w0
     return {
-        'executor': executor, 'seconds': span, 'cycles': len(keys),
+        'executor': executor + ('+watched' if watch else ''), 'seconds': span,
+        'cycles': len(keys),
         'frames_observed': len(enc),
         'latency_observer_p50_ms': pct(lat, 50), 'latency_observer_p99_ms': pct(lat, 99),
         'latency_observer_max_ms': max(lat) if lat else float('nan'),
@@ -229,16 +241,23 @@ def main():
                     help='measurement window per executor [s] (default 15: 1500 cycles)')
     ap.add_argument('--executors', default='events,single')
     ap.add_argument('--no-lockstep', action='store_true')
+    ap.add_argument('--no-watched', action='store_true',
+                    help='skip the run with ground truth, raw frames and controller state '
+                         'subscribed too')
     a = ap.parse_args()
     os.environ.setdefault('ROS_DOMAIN_ID', str(random.randint(101, 200)))
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     with open('/proc/loadavg') as fh:
         load0 = fh.read().split()[:3]
     rows = []
-    for exe in a.executors.split(','):
-        print(f'[bench] two processes, {exe} executor, {a.seconds:g} s ...', flush=True)
-        rows.append(two_process(exe, a.seconds))
-    fmt = '{:<32}' + '{:>14}' * len(rows)
+    runs = [(exe, False) for exe in a.executors.split(',')]
+    if not a.no_watched:
+        runs.append((a.executors.split(',')[0], True))
+    for exe, watch in runs:
+        print(f'[bench] two processes, {exe} executor{", all topics watched" if watch else ""}'
+              f', {a.seconds:g} s ...', flush=True)
+        rows.append(two_process(exe, a.seconds, watch=watch))
+    fmt = '{:<32}' + '{:>16}' * len(rows)
     print()
     print(fmt.format('two processes, real time', *[r['executor'] for r in rows]))
     for key, label in [
@@ -262,10 +281,11 @@ def main():
     if not a.no_lockstep:
         for exe in a.executors.split(','):
             ls.append(lockstep_speed(exe))
+        f2 = '{:<32}' + '{:>16}' * len(ls)
         print()
-        print(fmt.format('in-process lock-step, sim time', *[r['executor'] for r in ls]))
-        print(fmt.format('frames per wall second', *[f'{r["frames_per_s"]:.0f}' for r in ls]))
-        print(fmt.format('x real time', *[f'{r["real_time_factor"]:.1f}' for r in ls]))
+        print(f2.format('in-process lock-step, sim time', *[r['executor'] for r in ls]))
+        print(f2.format('frames per wall second', *[f'{r["frames_per_s"]:.0f}' for r in ls]))
+        print(f2.format('x real time', *[f'{r["real_time_factor"]:.1f}' for r in ls]))
     with open('/proc/loadavg') as fh:
         load1 = fh.read().split()[:3]
     print(f'\nload average before {" ".join(load0)}, after {" ".join(load1)} '

@@ -7,7 +7,7 @@ it takes the latest ``iajr/ir_range`` and ``iajr/contact`` (if not older than 2.
 asks the RC teleop (``teleop.RcTeleop``) whether and how to drive, calls
 ``Controller.update`` and publishes ``iajr/pwm_cmd`` -- stamped with the encoder message's stamp,
 so a lock-stepped simulator (and a latency measurement) knows which frame it answers -- and
-``iajr/controller_state``.  The duty is always finite and within +/-100 % (the core guarantees
+``iajr/controller_state`` (built only while someone subscribes).  The duty is always finite and within +/-100 % (the core guarantees
 it); it is 0 % in mode ``idle``, while the RC dead-man is not held (``rc.required``), when the
 sensors go stale (no encoder message for ``sensor_timeout`` on the node's clock: 0 % is
 published at ~10 Hz until data returns) and on shutdown (``safe_stop``).
@@ -515,12 +515,14 @@ class ControlNode(Node):
         cmd.header.stamp = stamp
         cmd.duty = float(duty) if math.isfinite(duty) else 0.0
         self._pwm_pub.publish(cmd)
+        self._last_status = st
+        if not self._state_pub.get_subscription_count():
+            return                      # nobody listens: skip building the state message
         m = self._ControllerState()
         m.header.stamp = stamp
         for k, v in st.msg_fields().items():
             setattr(m, k, v)
         self._state_pub.publish(m)
-        self._last_status = st
 
     def _check_stale(self):
         if self._stopped:

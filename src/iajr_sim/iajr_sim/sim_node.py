@@ -14,7 +14,8 @@ the bridge uses and published through ``ros_interface.sensor_messages`` in the o
 all with the frame's sample time as header stamp: **the encoder message closes a frame** (a
 controller runs on it with the latest IR and contact; the ground truth, for evaluation only,
 follows so that it does not delay the sensors; ``iajr/raw_sensors`` is the undecoded frame for
-bring-up, as the bridge publishes it).  PWM commands (``iajr/pwm_cmd``) are
+bring-up, as the bridge publishes it).  Ground truth and raw frames are only built while
+someone subscribes to them (they cost a third of the node's CPU).  PWM commands (``iajr/pwm_cmd``) are
 applied when they arrive and held; NaN/inf commands are refused (logged, counted, the previous
 command stays held until the watchdog), out-of-range ones clamped to +/-100 %.
 
@@ -371,7 +372,8 @@ class SimNode(Node):
         self._was_tripped = frame.watchdog_tripped
         if self._clock_pub is not None:
             self._clock_pub.publish(self._ClockMsg(clock=stamp))
-        self._raw_pub.publish(raw_sensors_message(frame, stamp))
+        if self._raw_pub.get_subscription_count():       # built only when someone listens
+            self._raw_pub.publish(raw_sensors_message(frame, stamp))
         self._ir_pub.publish(rng)
         self._contact_pub.publish(con)
         now = time.perf_counter()
@@ -385,8 +387,8 @@ class SimNode(Node):
             self._intervals.append(now - self._last_pub_wall)
         self._last_pub_wall = now
         self.n_frames += 1
-        if self.publish_ground_truth:   # evaluation only: after the sensors
-            self._gt_pub.publish(self._ground_truth_msg(stamp))
+        if self.publish_ground_truth and self._gt_pub.get_subscription_count():
+            self._gt_pub.publish(self._ground_truth_msg(stamp))   # evaluation only: last
 
     def _ground_truth_msg(self, stamp):
         g = self.hw.ground_truth()
