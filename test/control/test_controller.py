@@ -122,6 +122,19 @@ def test_compensator_only_in_flight_and_needs_the_ir(bb_cfg):
     assert st.u_spring_compensator == 0.0 and 'IR' in st.message and not st.ir_ok
 
 
+def test_out_of_range_ir_saturates_like_the_sensor(bb_cfg):
+    """REP 117's +inf (what the node gets above 0.30 m) and a decoded distance just past the
+    range (what the ROS-free loop gets) give the same compensator term as the range limit."""
+    hi = bb_cfg.sensors.ir.max_range
+    terms = []
+    for r in (hi, math.inf, hi + 0.004):
+        ctl = _ctl(bb_cfg, mode='control', omega_d=20.0, lam=1.0, compensator='consistent')
+        _, st = _feed(ctl, 20.0, theta0=1.0, ir_range=r, contact=False)
+        terms.append(st.u_spring_compensator)
+    assert terms[0] != 0.0
+    assert terms[1] == terms[0] and terms[2] == terms[0]
+
+
 def test_configure_refuses_bad_gain_and_keeps_state(bb_cfg):
     ctl = _ctl(bb_cfg, mode='control', omega_d=20.0, lam=1.0)
     with pytest.raises(GainError):

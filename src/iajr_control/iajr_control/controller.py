@@ -218,6 +218,7 @@ class Controller:
         self.energy_estimator = EnergyEstimator(cfg, settings.energy_form)
         ir = cfg.sensors.ir
         self._ir_offset = ir.mount_dz if cfg.robot == 'basketball' else 0.0
+        self._ir_limits = (ir.min_range, ir.max_range)
         self._ir_rate = HeldRate(stale=2.5 / ir.refresh_hz)
         phi = settings.phi0
         if identification is not None:
@@ -350,7 +351,7 @@ class Controller:
         st.tracking_error = float(w - s.omega_d)
 
         # IR: body height (basketball) / spring length (tapping)
-        ir = smp.ir_range - self._ir_offset
+        ir = self._ir_saturated(smp.ir_range) - self._ir_offset
         st.ir_ok = bool(math.isfinite(ir))
         vy = self._ir_rate.update(smp.t, ir) if st.ir_ok else 0.0
         theta = smp.theta_hat + math.atan2(a4, a3) if (a3 or a4) else smp.theta_hat + \
@@ -393,6 +394,17 @@ class Controller:
             else:
                 st.message = 'IR range not available: spring compensator off'
         return self._finish(st, u_ff, u_fb, u_sp, u_ff + u_fb + u_sp)
+
+    def _ir_saturated(self, r: float) -> float:
+        """[m] the IR range as the sensor saturates it: REP 117's -inf / +inf (below / above
+        the range, what the nodes receive in ``sensor_msgs/Range``) become the range limits,
+        and a decoded distance just outside them (``SensorReading.ir_distance``, what the
+        ROS-free sampled loop feeds) is clipped to them, so both see the same number. NaN (no
+        reading) stays NaN: the compensator is then off."""
+        lo, hi = self._ir_limits
+        if math.isnan(r):
+            return r
+        return min(max(r, lo), hi)
 
     def _finish(self, st: ControllerStatus, u_ff, u_fb, u_sp, u) -> ControlOutput:
         duty, sat = laws.saturate(u)
