@@ -305,7 +305,7 @@ def test_run_time_parameters_are_validated_through_the_parameter_service(graph):
 # ------------------------------------------------------------------------- sim node alone
 def test_sim_node_holds_refuses_clamps_and_times_out_commands(graph):
     """Without a controller (lock-step frames advance on a short timeout): a held command,
-    NaN/inf refused (the previous one stays), out of range clamped, 0 % 100 ms after the
+    NaN/inf refused and the motor at 0 % at once (as the firmware), out of range clamped, 0 % 100 ms after the
     last command (the firmware's watchdog)."""
     from iajr_msgs.msg import PwmCommand
     g = graph('basketball', sim={'sim_node.clamp_frame': True,
@@ -320,8 +320,9 @@ def test_sim_node_holds_refuses_clamps_and_times_out_commands(graph):
         return g.sim.hw.applied_duty()
 
     assert send(30.0) == 30.0
-    assert send(math.nan) == 30.0 and send(math.inf) == 30.0
-    assert g.sim.n_refused == 2
+    assert send(math.nan) == 0.0
+    assert send(30.0) == 30.0 and send(math.inf) == 0.0
+    assert g.sim.n_refused == 2 and g.sim.hw.frame().command_fault
     assert send(250.0) == 100.0 and send(-1e9) == -100.0 and g.sim.n_clamped == 2
     t_cmd = g.sim.hw.t
     g.run_until(t_cmd + 0.09)

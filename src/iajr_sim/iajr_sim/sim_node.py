@@ -16,8 +16,8 @@ controller runs on it with the latest IR and contact; the ground truth, for eval
 follows so that it does not delay the sensors; ``iajr/raw_sensors`` is the undecoded frame for
 bring-up, as the bridge publishes it).  Ground truth and raw frames are only built while
 someone subscribes to them (they cost a third of the node's CPU).  PWM commands (``iajr/pwm_cmd``) are
-applied when they arrive and held; NaN/inf commands are refused (logged, counted, the previous
-command stays held until the watchdog), out-of-range ones clamped to +/-100 %.
+applied when they arrive and held; NaN/inf commands are refused (logged, counted) and set the
+motor to 0 % at once, as the firmware and the bridge do; out-of-range ones are clamped to +/-100 %.
 
 Time.  ``sim_node.sim_time: false`` (default): a wall-clock timer at ``rate_hz``; stamps are
 ROS (system) time on the frame schedule (``start + k / rate_hz``; re-anchored after a stall
@@ -281,10 +281,12 @@ class SimNode(Node):
         if ns == self._ignore_ns:
             self._ignore_ns = None           # answers a frame of the robot before the reset
         elif bad:
+            # As the firmware does (docs/protocol.md) and the bridge: refuse, and go to the safe
+            # state at once rather than holding the previous duty until the watchdog.
             self.n_refused += 1
+            self.hw.command(msg.duty)        # a non-finite command forces 0 % (command_fault)
             self.get_logger().warning(
-                f'refusing PWM command duty={msg.duty!r}: not a finite number; the previous '
-                f'command stays held (0 % after {self.watchdog_s * 1e3:.0f} ms)',
+                f'refusing PWM command duty={msg.duty!r}: not a finite number; motor set to 0 %',
                 throttle_duration_sec=1.0)
         else:
             if v != msg.duty:
