@@ -92,15 +92,13 @@ def test_interrupted_save_leaves_the_old_file(tmp_path, monkeypatch):
     path = tmp_path / 'spinner.yaml'
     save_result(path, 1.0, 30.0, 1.0)
     before = path.read_text()
-    import iajr_control.identification as ident_mod
 
-    def boom(p, ident):
-        with open(p, 'w') as fh:
-            fh.write('identification:\n  a2: 1.')     # half written...
-        raise KeyboardInterrupt                          # ...when Ctrl-C arrives
-    monkeypatch.setattr(ident_mod, 'save_identification', boom)
+    def ctrl_c(src, dst):                 # the temporary file is written when Ctrl-C arrives
+        raise KeyboardInterrupt
+    monkeypatch.setattr(os, 'replace', ctrl_c)
     with pytest.raises(KeyboardInterrupt):
         save_result(path, 2.0, 31.0, 2.0)
+    monkeypatch.undo()
     assert path.read_text() == before
     assert os.listdir(tmp_path) == ['spinner.yaml']
 

@@ -130,3 +130,22 @@ def test_identification_file_roundtrip(tmp_path):
         load_identification(path)
     with pytest.raises(ValueError, match='cannot read'):
         load_identification(tmp_path / 'missing.yaml')
+
+
+def test_identification_save_is_atomic(tmp_path, monkeypatch):
+    """An interrupted save leaves the previous file intact and no temporary file behind."""
+    import os
+    path = tmp_path / 'sub' / 'id.yaml'
+    save_identification(path, Identification(1.0, 2.0, 3.0))
+
+    def interrupted(src, dst):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(os, 'replace', interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        save_identification(path, Identification(9.0, 9.0, 9.0))
+    monkeypatch.undo()
+    assert load_identification(path).a2 == 1.0
+    assert sorted(p.name for p in path.parent.iterdir()) == ['id.yaml']
+    with pytest.raises(ValueError, match='a3'):
+        save_identification(path, Identification(1.0, math.nan, 3.0))
+    assert load_identification(path).a2 == 1.0

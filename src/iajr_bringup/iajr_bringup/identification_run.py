@@ -255,24 +255,7 @@ def save_result(path, a2: float, a3: float, a4: float, *, robot: str = '',
     for name, v in (('a2', a2), ('a3', a3), ('a4', a4)):
         if not math.isfinite(float(v)):
             raise ValueError(f'refusing to save a non-finite estimate {name} = {v!r}')
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
-                               dir=directory)
-    os.close(fd)
-    try:
-        save_identification(tmp, ident)
-        with open(tmp, 'rb') as fh:
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    return save_identification(path, ident)            # atomic (temp file + rename)
 
 
 def parse_initial(text: str) -> Tuple[float, float, float]:

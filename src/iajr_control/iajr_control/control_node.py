@@ -39,9 +39,7 @@ from __future__ import annotations
 import collections
 import datetime
 import math
-import os
 import sys
-import tempfile
 import time
 from dataclasses import asdict
 from typing import Any, Dict, List, Optional, Tuple
@@ -406,21 +404,11 @@ class ControlNode(Node):
             duration=float(self.n_identify_frames / self._p['rate_hz']),
             saved=datetime.datetime.now(datetime.timezone.utc).isoformat(timespec='seconds'),
             node=self.get_fully_qualified_name())
-        path = os.path.abspath(os.path.expanduser(path))
         try:
-            os.makedirs(os.path.dirname(path), exist_ok=True)
-            fd, tmp = tempfile.mkstemp(prefix='.ident-', suffix='.yaml',
-                                       dir=os.path.dirname(path))
-            os.close(fd)
-            try:
-                save_identification(tmp, ident)
-                os.replace(tmp, path)
-            finally:
-                if os.path.exists(tmp):
-                    os.unlink(tmp)
-        except OSError as exc:
+            path = save_identification(path, ident)       # atomic
+        except (OSError, ValueError) as exc:
             response.success = False
-            response.message = f'cannot write {path}: {exc.strerror or exc}'
+            response.message = f'cannot write {path}: {getattr(exc, "strerror", None) or exc}'
             return response
         response.success = True
         response.path = path

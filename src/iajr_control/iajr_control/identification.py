@@ -286,15 +286,42 @@ class Identification:
         return d
 
 
-def save_identification(path, ident: Identification) -> None:
-    """Write ``ident`` as YAML (``identification:`` mapping, units in the header comment)."""
+def save_identification(path, ident: Identification) -> str:
+    """Write ``ident`` as YAML (``identification:`` mapping, units in the header comment).
+
+    Atomic: written to a temporary file in the same folder, flushed to disk, then renamed over
+    ``path`` -- an interrupted save (Ctrl-C, power loss) leaves the old file or none, never a
+    partial one. Creates missing folders; returns the absolute path. Refuses non-finite
+    estimates (``ValueError``)."""
+    import os
+    import tempfile
     import yaml
+    for name in ('a2', 'a3', 'a4'):
+        v = getattr(ident, name)
+        if not math.isfinite(float(v)):
+            raise ValueError(f'refusing to save a non-finite estimate {name} = {v!r}')
     text = ('# iajr spinner identification (thesis 3.2): u = a2 theta\' + a3 sin(theta_hat) '
             '+ a4 cos(theta_hat)\n# a2 [%/(rad/s)], a3, a4 [%], a1 [% s^2/rad], delta_theta '
             '[rad] = atan2(a4, a3)\n')
     text += yaml.safe_dump({'identification': ident.as_dict()}, sort_keys=False)
-    with open(path, 'w', encoding='utf-8') as fh:
-        fh.write(text)
+    path = os.path.abspath(os.path.expanduser(os.fspath(path)))
+    directory = os.path.dirname(path)
+    os.makedirs(directory, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
+                               dir=directory)
+    try:
+        with os.fdopen(fd, 'w', encoding='utf-8') as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+    return path
 
 
 def load_identification(path) -> Identification:
