@@ -68,16 +68,20 @@ def fake_prefix(tmp_path):
 
 # --------------------------------------------------------------------------- help, usage
 def test_help_says_it_is_the_iajr_subset(ros2_all):
-    *tops, topic = ros2_all([], ['-h'], ['--help'], ['topic'])
+    *tops, topic, service, param = ros2_all([], ['-h'], ['--help'], ['topic'], ['service'],
+                                            ['param'])
     for p in tops:
         assert p.popen.returncode == 0, p.stderr
         assert 'iajr compatible subset of ros2cli' in p.stdout
-        for command in ('interface', 'node', 'pkg', 'run', 'topic'):
+        for command in ('interface', 'node', 'param', 'pkg', 'run', 'service', 'topic'):
             assert f'\n  {command}' in p.stdout
-    assert topic.popen.returncode == 0
-    assert topic.stdout.startswith('usage: ros2 topic')
-    for verb in ('echo', 'hz', 'info', 'list', 'pub'):
-        assert f'\n  {verb} ' in topic.stdout
+    for group, verbs in ((topic, ('echo', 'hz', 'info', 'list', 'pub')),
+                         (service, ('call', 'list', 'type')),
+                         (param, ('dump', 'get', 'list', 'set'))):
+        assert group.popen.returncode == 0
+        assert group.stdout.startswith(f'usage: ros2 {group.cmd[3]}')
+        for verb in verbs:
+            assert f'\n  {verb} ' in group.stdout
 
 
 def test_usage_errors_exit_2(ros2_all):

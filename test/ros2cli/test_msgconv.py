@@ -206,3 +206,16 @@ def test_yaml_round_trip_of_special_floats():
     m = Float64(data=float('-inf'))
     assert msgconv.message_to_yaml(m) == 'data: -.inf\n'
     assert math.isinf(yaml.safe_load(msgconv.message_to_yaml(m))['data'])
+
+
+def test_get_service_forms():
+    from std_srvs.srv import SetBool
+    assert msgconv.get_service('std_srvs/srv/SetBool') is SetBool
+    assert msgconv.get_service('std_srvs/SetBool') is SetBool
+    with pytest.raises(TypeError):
+        msgconv.get_service('std_msgs/msg/String')  # a message, not a service
+    with pytest.raises((AttributeError, ModuleNotFoundError, ValueError)):
+        msgconv.get_service('std_srvs/srv/NoSuchService')
+    request = SetBool.Request()
+    msgconv.set_message_fields(request, {'data': 1})  # coerced as ros2cli: bool(1)
+    assert request.data is True

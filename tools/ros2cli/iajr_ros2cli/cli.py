@@ -90,7 +90,7 @@ def _list_in_description(parser, subparsers_action):
 
 
 def build_parser():
-    from . import interface, node, pkg, run, topic
+    from . import interface, node, param, pkg, run, service, topic
 
     parser = argparse.ArgumentParser(prog='ros2', description=DESCRIPTION,
                                      formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -104,8 +104,10 @@ def build_parser():
         metavar='Call `ros2 <command> -h` for more detailed usage.')
     interface.add_parser(commands, _make_group)
     node.add_parser(commands, _make_group)
+    param.add_parser(commands, _make_group)
     pkg.add_parser(commands, _make_group)
     run.add_parser(commands)
+    service.add_parser(commands, _make_group)
     topic.add_parser(commands, _make_group)
     _list_in_description(parser, commands)
     for group_parser, verbs in _LISTINGS:

@@ -182,7 +182,7 @@ class CliNode:
     SIGTERM our :class:`Terminated`, delivered between short waits (:data:`SPIN_SLICE`).
     """
 
-    def __init__(self, args, node_name=None):
+    def __init__(self, args, node_name=None, spin_time=None):
         import rclpy
         from rclpy.executors import SingleThreadedExecutor
         from rclpy.parameter import Parameter
@@ -205,7 +205,8 @@ class CliNode:
             self._created = time.monotonic()
             self.executor = SingleThreadedExecutor(context=self.context)
             self.executor.add_node(self.node)
-            self.spin_for(getattr(args, 'spin_time', DEFAULT_SPIN_TIME))
+            self.spin_for(getattr(args, 'spin_time', DEFAULT_SPIN_TIME)
+                          if spin_time is None else spin_time)
         except BaseException:
             self.close()
             raise
@@ -240,6 +241,15 @@ class CliNode:
             if value or left <= 0 or not self.ok():
                 return value
             self.spin_once(min(left, 0.05))
+
+    def call(self, client, request):
+        """Call a service and spin until its answer; returns the future (done)."""
+        future = client.call_async(request)
+        while not future.done():
+            if not self.ok():
+                raise Terminated()
+            self.spin_once()
+        return future
 
     def grace_left(self):
         """Seconds of :data:`DISCOVERY_GRACE` not yet spent since the node was created."""

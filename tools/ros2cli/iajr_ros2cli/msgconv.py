@@ -102,6 +102,19 @@ def get_message(identifier: str):
     return cls
 
 
+def get_service(identifier: str):
+    """Return the service class for ``pkg/srv/T`` or ``pkg/T``.
+
+    Raises ValueError / ModuleNotFoundError / AttributeError as :func:`get_interface_class`
+    for a name that is not a type, and TypeError for a type that is not a service (no
+    ``Request`` / ``Response``).
+    """
+    cls = get_interface_class(identifier, 'srv')
+    if not (hasattr(cls, 'Request') and hasattr(cls, 'Response')):
+        raise TypeError(f"'{identifier}' is not a service")
+    return cls
+
+
 def _class_of_namespaced_type(value_type):
     module = importlib.import_module('.'.join(value_type.namespaces))
     return getattr(module, value_type.name)
