@@ -29,13 +29,15 @@ from __future__ import annotations
 
 import csv
 import datetime as _dt
+import io
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
+
+from iajr_sim.files import atomic_write_text
 
 __all__ = ['THESIS_THRESHOLD', 'THESIS_STEP', 'StopRule', 'IdentificationTrace',
            'save_result', 'load_trace', 'plot_comparison', 'parse_initial',
@@ -182,14 +184,14 @@ class IdentificationTrace:
     def write_csv(self, path) -> str:
         """Write the trace atomically (header: the column names; ``# label`` and
         ``# initial`` comment lines first)."""
-        def write(fh):
-            fh.write(f'# label: {self.label}\n')
-            fh.write('# initial: ' + ','.join(repr(float(v)) for v in self.initial) + '\n')
-            w = csv.writer(fh, lineterminator='\n')
-            w.writerow(_TRACE_COLUMNS)
-            for r in self.rows:
-                w.writerow([repr(v) for v in r])
-        _atomic(path, write)
+        fh = io.StringIO()
+        fh.write(f'# label: {self.label}\n')
+        fh.write('# initial: ' + ','.join(repr(float(v)) for v in self.initial) + '\n')
+        w = csv.writer(fh, lineterminator='\n')
+        w.writerow(_TRACE_COLUMNS)
+        for r in self.rows:
+            w.writerow([repr(v) for v in r])
+        atomic_write_text(path, fh.getvalue())
         return str(path)
 
 
@@ -216,26 +218,6 @@ def load_trace(path) -> IdentificationTrace:
             rows.append(tuple(float(v) for v in next(csv.reader([line]))))
     tr = IdentificationTrace(label=label, initial=initial, rows=rows, t0=0.0)
     return tr
-
-
-def _atomic(path, write) -> None:
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
-                               dir=directory)
-    try:
-        with os.fdopen(fd, 'w', encoding='utf-8', newline='') as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def save_result(path, a2: float, a3: float, a4: float, *, robot: str = '',

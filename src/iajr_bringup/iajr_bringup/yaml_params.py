@@ -23,11 +23,11 @@ from __future__ import annotations
 
 import copy
 import math
-import os
 import re
-import tempfile
 from dataclasses import dataclass
 from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple
+
+from iajr_sim.files import atomic_write_text  # noqa: F401 (re-exported)
 
 __all__ = ['YamlEditError', 'Change', 'format_scalar', 'set_parameters_text',
            'set_parameters_file', 'atomic_write_text']
@@ -274,36 +274,6 @@ def _has(doc, path) -> bool:
         return True
     except KeyError:
         return False
-
-
-def atomic_write_text(path, text: str) -> None:
-    """Write ``text`` to ``path`` atomically (temporary file in the same directory, fsync,
-    ``os.replace``), keeping the file's permission bits."""
-    path = os.fspath(path)
-    directory = os.path.dirname(os.path.abspath(path))
-    try:
-        mode = os.stat(path).st_mode & 0o7777
-    except FileNotFoundError:
-        mode = None
-    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
-                               dir=directory)
-    try:
-        with os.fdopen(fd, 'w', encoding='utf-8', newline='') as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        if mode is None:                  # a new file: the usual umask-based mode, not 0600
-            umask = os.umask(0)
-            os.umask(umask)
-            mode = 0o666 & ~umask
-        os.chmod(tmp, mode)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
 
 
 def set_parameters_file(path, values: Mapping[str, Any],

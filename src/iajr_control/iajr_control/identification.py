@@ -293,9 +293,8 @@ def save_identification(path, ident: Identification) -> str:
     ``path`` -- an interrupted save (Ctrl-C, power loss) leaves the old file or none, never a
     partial one. Creates missing folders; returns the absolute path. Refuses non-finite
     estimates (``ValueError``)."""
-    import os
-    import tempfile
     import yaml
+    from iajr_sim.files import atomic_write_text
     for name in ('a2', 'a3', 'a4'):
         v = getattr(ident, name)
         if not math.isfinite(float(v)):
@@ -304,24 +303,7 @@ def save_identification(path, ident: Identification) -> str:
             '+ a4 cos(theta_hat)\n# a2 [%/(rad/s)], a3, a4 [%], a1 [% s^2/rad], delta_theta '
             '[rad] = atan2(a4, a3)\n')
     text += yaml.safe_dump({'identification': ident.as_dict()}, sort_keys=False)
-    path = os.path.abspath(os.path.expanduser(os.fspath(path)))
-    directory = os.path.dirname(path)
-    os.makedirs(directory, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix='.' + os.path.basename(path) + '.', suffix='.tmp',
-                               dir=directory)
-    try:
-        with os.fdopen(fd, 'w', encoding='utf-8') as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
-        raise
-    return path
+    return atomic_write_text(path, text)
 
 
 def load_identification(path) -> Identification:
