@@ -21,31 +21,14 @@ import sys
 import time
 from pathlib import Path
 
+from benchlib import pct, rate
+
 ROOT = Path(__file__).resolve().parents[1]
 for pkg in ("iajr_hw_bridge", "iajr_sim"):
     try:
         __import__(pkg)
     except ImportError:
         sys.path.insert(0, str(ROOT / "src" / pkg))
-
-
-def pct(values, q):
-    v = sorted(values)
-    if not v:
-        return float("nan")
-    return v[min(len(v) - 1, int(round(q / 100.0 * (len(v) - 1))))]
-
-
-def rate(fn, seconds):
-    n = 0
-    t0 = time.perf_counter()
-    deadline = t0 + seconds
-    while True:
-        fn()
-        n += 1
-        if n % 100 == 0 and time.perf_counter() >= deadline:
-            break
-    return n / (time.perf_counter() - t0)
 
 
 def pipeline(seconds):

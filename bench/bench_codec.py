@@ -16,18 +16,11 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "src" / "iajr_hw_bridge"))
 
 from iajr_hw_bridge import protocol as p  # noqa: E402
+from benchlib import rate as _rate  # noqa: E402
 
 
 def rate(fn, seconds):
-    n = 0
-    t0 = time.perf_counter()
-    deadline = t0 + seconds
-    while True:
-        fn()
-        n += 1
-        if n % 200 == 0 and time.perf_counter() >= deadline:
-            break
-    return n / (time.perf_counter() - t0)
+    return _rate(fn, seconds, check_every=200)
 
 
 def main():

@@ -41,6 +41,8 @@ import time
 
 import numpy as np
 
+from benchlib import pct
+
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 CONFIG = os.path.join(ROOT, 'config', 'basketball.yaml')
 TICK = os.sysconf('SC_CLK_TCK')
@@ -90,10 +92,6 @@ def _stop(p):
         os.killpg(p.pid, signal.SIGKILL)
     except (ProcessLookupError, PermissionError):
         pass
-
-
-def pct(a, q):
-    return float(np.percentile(np.asarray(a, dtype=float), q)) if len(a) else float('nan')
 
 
 def two_process(executor, seconds, warmup=3.0, watch=False):
