@@ -25,9 +25,12 @@ def test_link_streams_at_100_hz_and_commands_drive_the_motor(make_due, make_link
     assert link.command(35.0) == (True, None)
     assert wait_until(lambda: due.snapshot()["duty_percent"] == 35.0, 0.5)
     assert rec.wait(lambda r: r.sensors()[-1].duty_cp == 3500, 0.5)
-    # device timestamps unwrapped, 10 ms apart; the session came first
+    # device timestamps unwrapped, 10 ms apart; the session came before any sensor frame (the
+    # device may report a fault, e.g. "RC lost" with no transmitter, before the host's hello)
     kinds = [e[0] for e in rec.events]
-    assert kinds[0] == "session" and "lost" not in kinds
+    before = kinds[:kinds.index("session")]
+    assert set(before) <= {"fault"} and "lost" not in kinds
+    assert all(e[2].code == p.FaultCode.RC_LOST for e in rec.of("fault")[:len(before)])
     t_dev = [e[2][1] for e in rec.of("sensor")]
     assert {b - a for a, b in zip(t_dev, t_dev[1:])} == {10_000}
     d = link.diagnostics()
