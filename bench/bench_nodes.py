@@ -2,7 +2,7 @@
 """Benchmark of the node graph (issue 5).  Prints numbers; asserts nothing.
 
 Two processes in real time, started with ``ros2 run`` exactly as users do: ``sim_node``
-(basketball, 100 Hz wall-clock timer) and ``control_node`` (identify mode on the clamped frame,
+(basketball, real time: its sensor-clock thread publishes at 100 Hz) and ``control_node`` (identify mode on the clamped frame,
 so it computes and publishes a real command every frame), plus an observer process (this
 script) subscribing to ``iajr/encoder`` and ``iajr/pwm_cmd``.  Measured, per executor
 (``IAJR_EXECUTOR=events`` -- rclpy's EventsExecutor -- and ``single`` --

@@ -19,9 +19,14 @@ someone subscribes to them (they cost a third of the node's CPU).  PWM commands 
 applied when they arrive and held; NaN/inf commands are refused (logged, counted) and set the
 motor to 0 % at once, as the firmware and the bridge do; out-of-range ones are clamped to +/-100 %.
 
-Time.  ``sim_node.sim_time: false`` (default): a wall-clock timer at ``rate_hz``; stamps are
-ROS (system) time on the frame schedule (``start + k / rate_hz``; re-anchored after a stall
-longer than two periods, counted as an overrun).  ``sim_time: true``: the node publishes
+Time.  ``sim_node.sim_time: false`` (default): real time.  A thread of its own (the "sensor
+clock", as the Due's hardware timer is on the robot) publishes frame k at ``start + k / rate_hz``
+on the monotonic clock, sleeping to each deadline -- an rclpy timer wakes up to ~2.5 ms late at
+the 99th percentile here, a sleeping thread ~0.2 ms.  The physics of period k -> k+1 is computed
+as soon as the command answering frame k arrives (with that command held from frame k's time, as
+below), so at the deadline there is only publishing left; a frame left unanswered is computed at
+its deadline with the command held before.  Stamps are ROS (system) time on the frame schedule
+(re-anchored after a stall longer than two periods, counted as an overrun).  ``sim_time: true``: the node publishes
 ``/clock`` and runs **lock-step**: after publishing frame k it waits for the PWM command that
 answers it (the control node stamps its command with the frame's stamp), applies it and
 advances at once to frame k+1 -- as fast as the controller answers, deterministically.  An
@@ -47,6 +52,7 @@ from __future__ import annotations
 import collections
 import math
 import sys
+import threading
 import time
 from typing import Any, Dict, Optional
 
@@ -164,10 +170,20 @@ class SimNode(Node):
         self._next_wall = 0.0
         self._anchor_ns = 0
         self._timer = None
+        # Real time: the sensor clock thread publishes; the executor thread runs the callbacks.
+        # The lock keeps the robot (self.hw) and the statistics consistent between the two.
+        self._lock = threading.RLock()
+        self._ready = None                        # the next frame, computed ahead (real time)
+        self._last_frame_us: Optional[int] = None
+        self._mono_anchor_ns = 0
+        self._clock_stop = threading.Event()
+        self._clock_thread: Optional[threading.Thread] = None
         if self.sim_time:
             self._make_sim_timer()
         else:
-            self._timer = self.create_timer(self.period, self._rt_tick, clock=self._steady)
+            self._clock_thread = threading.Thread(target=self._sensor_clock,
+                                                  name='iajr_sim_sensor_clock', daemon=True)
+            self._clock_thread.start()
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         model = 'fixed pivot (frame clamped)' if self.clamp_frame else self.robot_cfg.robot
@@ -257,7 +273,14 @@ class SimNode(Node):
         self._was_tripped = False
 
     def _reset_robot(self, why: str) -> str:
-        t = self.hw.t
+        with self._lock:
+            return self._reset_robot_locked(why)
+
+    def _reset_robot_locked(self, why: str) -> str:
+        # time goes on from the last published frame (real time: the robot may already have
+        # been computed one period ahead, for the old robot)
+        t = self.hw.t if self._ready is None else self._last_frame_us * 1e-6
+        self._ready = None
         self._make_hardware(t0=t)
         # the answer to the frame in flight was computed for the robot before the reset
         self._ignore_ns = self._awaiting_ns
@@ -274,6 +297,10 @@ class SimNode(Node):
 
     # ---- commands -----------------------------------------------------------------------------
     def _on_pwm(self, msg):
+        with self._lock:
+            self._on_pwm_locked(msg)
+
+    def _on_pwm_locked(self, msg):
         self.n_commands += 1
         st = msg.header.stamp
         ns = st.sec * 1_000_000_000 + st.nanosec
@@ -298,6 +325,11 @@ class SimNode(Node):
         t_pub = self._pending_ns.pop(ns, None)
         if t_pub is not None:
             self._rtt.append(time.perf_counter() - t_pub)
+        if (not self.sim_time and self._ready is None and self._awaiting_ns is not None
+                and ns == self._awaiting_ns):
+            # real time: the answer to the newest frame is in, so the next frame can be computed
+            # now; the sensor clock only publishes it at its deadline
+            self._ready = self.hw.step()
         if self.sim_time and self._awaiting_ns is not None and ns == self._awaiting_ns:
             self._answered = True
             if self.real_time_factor <= 0.0:
@@ -345,26 +377,59 @@ class SimNode(Node):
                                   time.perf_counter() - self.period / self.real_time_factor)
         self._publish_frame(self.hw.step())
 
-    def _rt_tick(self):
-        now_ns = self._system.now().nanoseconds
-        if not self._started:
-            self._started = True
-            frame = self.hw.frame()
-            self._anchor_ns = now_ns - int(frame.timestamp_us) * 1000
-            self._publish_frame(frame)
-            return
-        frame = self.hw.step()
-        lag = now_ns - self._stamp_ns(frame)
-        if lag > 2.0 * self.period * 1e9:
+    def _sensor_clock(self):
+        """Real time: publish frame k at its deadline ``start + k / rate_hz`` (monotonic clock;
+        thread ``iajr_sim_sensor_clock``) until ``destroy_node``."""
+        # a callback holding the GIL must not hold the clock up for the default 5 ms
+        sys.setswitchinterval(min(sys.getswitchinterval(), 5e-4))
+        period_ns = int(round(self.period * 1e9))
+        try:
+            with self._lock:
+                frame = self.hw.frame()
+                t_us = int(frame.timestamp_us)
+                self._anchor_ns = self._system.now().nanoseconds - t_us * 1000
+                self._mono_anchor_ns = time.monotonic_ns() - t_us * 1000
+                self._started = True
+                self._publish_frame(frame)
+            while not self._clock_stop.is_set():
+                with self._lock:
+                    deadline = self._mono_anchor_ns + self._last_frame_us * 1000 + period_ns
+                wait = (deadline - time.monotonic_ns()) * 1e-9
+                if wait > 0.0:
+                    time.sleep(wait)
+                if self._clock_stop.is_set():
+                    break
+                with self._lock:
+                    self._rt_frame(period_ns)
+        except Exception as exc:  # noqa: BLE001 - the thread must say why it stopped
+            if not self._clock_stop.is_set():
+                self.get_logger().error(f'sensor clock stopped: {type(exc).__name__}: {exc}')
+
+    def _rt_frame(self, period_ns: int):
+        frame, self._ready = self._ready, None
+        if frame is None:                           # unanswered: the command held before
+            frame = self.hw.step()
+        lag = time.monotonic_ns() - (self._mono_anchor_ns + int(frame.timestamp_us) * 1000)
+        if lag > 2 * period_ns:                     # stalled: carry on from now
             self.n_overruns += 1
             self._anchor_ns += lag
+            self._mono_anchor_ns += lag
             self._pending_ns.clear()
         self._publish_frame(frame)
+
+    def destroy_node(self):
+        """Stops the sensor clock thread (real time) before the node goes."""
+        self._clock_stop.set()
+        th = self._clock_thread
+        if th is not None and th is not threading.current_thread():
+            th.join(timeout=2.0)
+        return super().destroy_node()
 
     # ---- publishing ---------------------------------------------------------------------------
     def _publish_frame(self, frame):
         from builtin_interfaces.msg import Time
         ns = self._stamp_ns(frame)
+        self._last_frame_us = int(frame.timestamp_us)
         stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         reading = self.decoder.decode(frame)
         enc, rng, con = sensor_messages(reading, frame, stamp, self._cpr, self._ir_min,
@@ -410,6 +475,10 @@ class SimNode(Node):
         return m
 
     def _publish_diagnostics(self):
+        with self._lock:
+            self._publish_diagnostics_locked()
+
+    def _publish_diagnostics_locked(self):
         now = time.perf_counter()
         w0, t0, f0 = self._diag_last
         rtf = (self.hw.t - t0) / (now - w0) if now > w0 else math.nan
