@@ -123,6 +123,7 @@ def test_reset_keeps_the_schedule_and_destroy_stops_the_clock(rt_graph):
     assert {b - a for a, b in zip(stamps, stamps[1:])} == {10_000_000}
     th = sim._clock_thread
     assert th is not None and th.is_alive() and th.name == 'iajr_sim_sensor_clock'
+    ex.remove_node(sim)
     sim.destroy_node()
     assert not th.is_alive()
     n = len(raw)

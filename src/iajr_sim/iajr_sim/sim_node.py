@@ -55,7 +55,7 @@ import math
 import sys
 import threading
 import time
-from typing import Any, Dict, Optional
+from typing import Any, Dict, NamedTuple, Optional
 
 from .hardware import SimulatedHardware, WATCHDOG_S
 from .motor import sanitize_duty
@@ -84,6 +84,18 @@ def fixed_pivot_config(cfg: RobotConfig) -> RobotConfig:
     flat = {k: v for k, v in config_to_parameters(cfg).items() if not k.startswith('body.')}
     flat['robot'] = 'fixed_pivot'
     return config_from_parameters(flat)
+
+
+class _Outgoing(NamedTuple):
+    """One frame's messages, in publishing order (``None``: not published)."""
+    frame: Any
+    ns: int
+    clock: Any
+    raw: Any
+    ir: Any
+    contact: Any
+    encoder: Any
+    ground_truth: Any
 
 
 def _percentiles(values, qs=(50.0, 99.0)):
@@ -174,17 +186,16 @@ class SimNode(Node):
         # Real time: the sensor clock thread publishes; the executor thread runs the callbacks.
         # The lock keeps the robot (self.hw) and the statistics consistent between the two.
         self._lock = threading.RLock()
-        self._ready = None                        # the next frame, computed ahead (real time)
+        self._ready: Optional[_Outgoing] = None    # the next frame, built ahead (real time)
         self._last_frame_us: Optional[int] = None
         self._mono_anchor_ns = 0
-        self._clock_stop = threading.Event()
+        self._destroyed = threading.Event()
         self._clock_thread: Optional[threading.Thread] = None
         if self.sim_time:
             self._make_sim_timer()
         else:
             self._clock_thread = threading.Thread(target=self._sensor_clock,
                                                   name='iajr_sim_sensor_clock', daemon=True)
-            self._clock_thread.start()
         self._diag_timer = self.create_timer(1.0, self._publish_diagnostics, clock=self._steady)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         model = 'fixed pivot (frame clamped)' if self.clamp_frame else self.robot_cfg.robot
@@ -194,6 +205,8 @@ class SimNode(Node):
         self.get_logger().info(
             f'simulating the {model} robot at {self.rate_hz:g} Hz, {clock}; watchdog '
             f'{self.watchdog_s * 1e3:.0f} ms')
+        if self._clock_thread is not None:
+            self._clock_thread.start()          # the node is complete: frames from now on
 
     # ---- parameters ---------------------------------------------------------------------------
     def _declare_parameters(self) -> Dict[str, Any]:
@@ -298,6 +311,8 @@ class SimNode(Node):
 
     # ---- commands -----------------------------------------------------------------------------
     def _on_pwm(self, msg):
+        if self._destroyed.is_set():
+            return          # destroyed: an event the executor had queued before (EventsExecutor)
         with self._lock:
             self._on_pwm_locked(msg)
 
@@ -330,7 +345,7 @@ class SimNode(Node):
                 and ns == self._awaiting_ns):
             # real time: the answer to the newest frame is in, so the next frame can be computed
             # now; the sensor clock only publishes it at its deadline
-            self._ready = self.hw.step()
+            self._ready = self._build_frame(self.hw.step())
         if self.sim_time and self._awaiting_ns is not None and ns == self._awaiting_ns:
             self._answered = True
             if self.real_time_factor <= 0.0:
@@ -341,6 +356,8 @@ class SimNode(Node):
         return self._anchor_ns + int(frame.timestamp_us) * 1000
 
     def _sim_tick(self):
+        if self._destroyed.is_set():
+            return                  # destroyed (see _on_pwm)
         now = time.perf_counter()
         if not self._started:
             if self.wait_for_controller and not self._controller_connected():
@@ -392,35 +409,36 @@ class SimNode(Node):
                 self._mono_anchor_ns = time.monotonic_ns() - t_us * 1000
                 self._started = True
                 self._publish_frame(frame)
-            while not self._clock_stop.is_set():
+            while not self._destroyed.is_set():
                 with self._lock:
                     deadline = self._mono_anchor_ns + self._last_frame_us * 1000 + period_ns
                 wait = (deadline - time.monotonic_ns()) * 1e-9
                 if wait > 0.0:
                     time.sleep(wait)
-                if self._clock_stop.is_set():
+                if self._destroyed.is_set():
                     break
                 with self._lock:
                     self._rt_frame(period_ns)
         except Exception as exc:  # noqa: BLE001 - the thread must say why it stopped
-            if not self._clock_stop.is_set():
+            if not self._destroyed.is_set():
                 self.get_logger().error(f'sensor clock stopped: {type(exc).__name__}: {exc}')
 
     def _rt_frame(self, period_ns: int):
-        frame, self._ready = self._ready, None
-        if frame is None:                           # unanswered: the command held before
-            frame = self.hw.step()
-        lag = time.monotonic_ns() - (self._mono_anchor_ns + int(frame.timestamp_us) * 1000)
+        out, self._ready = self._ready, None
+        if out is None:                             # unanswered: the command held before
+            out = self._build_frame(self.hw.step())
+        lag = time.monotonic_ns() - (self._mono_anchor_ns + int(out.frame.timestamp_us) * 1000)
         if lag > 2 * period_ns:                     # stalled: carry on from now
             self.n_overruns += 1
             self._anchor_ns += lag
             self._mono_anchor_ns += lag
             self._pending_ns.clear()
-        self._publish_frame(frame)
+            out = self._build_frame(out.frame)      # stamped on the new schedule
+        self._send_frame(out)
 
     def destroy_node(self):
         """Stops the sensor clock thread (real time) before the node goes."""
-        self._clock_stop.set()
+        self._destroyed.set()
         th = self._clock_thread
         if th is not None and th is not threading.current_thread():
             th.join(timeout=2.0)
@@ -428,35 +446,49 @@ class SimNode(Node):
 
     # ---- publishing ---------------------------------------------------------------------------
     def _publish_frame(self, frame):
+        self._send_frame(self._build_frame(frame))
+
+    def _build_frame(self, frame) -> '_Outgoing':
+        """The messages of one frame, stamped with its sample time (real time: built ahead, when
+        the answer to the frame before comes in, so that the deadline only publishes)."""
         from builtin_interfaces.msg import Time
         ns = self._stamp_ns(frame)
-        self._last_frame_us = int(frame.timestamp_us)
         stamp = Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
         reading = self.decoder.decode(frame)
         enc, rng, con = sensor_messages(reading, frame, stamp, self._cpr, self._ir_min,
                                         self._ir_max)
+        clock = self._ClockMsg(clock=stamp) if self._clock_pub is not None else None
+        raw = (raw_sensors_message(frame, stamp)          # built only when someone listens
+               if self._raw_pub.get_subscription_count() else None)
+        gt = (self._ground_truth_msg(stamp)               # the robot as of this frame
+              if self.publish_ground_truth and self._gt_pub.get_subscription_count() else None)
+        return _Outgoing(frame, ns, clock, raw, rng, con, enc, gt)
+
+    def _send_frame(self, out: '_Outgoing'):
+        frame, ns = out.frame, out.ns
+        self._last_frame_us = int(frame.timestamp_us)
         if frame.watchdog_tripped and not self._was_tripped:
             self.n_watchdog_trips += 1
         self._was_tripped = frame.watchdog_tripped
-        if self._clock_pub is not None:
-            self._clock_pub.publish(self._ClockMsg(clock=stamp))
-        if self._raw_pub.get_subscription_count():       # built only when someone listens
-            self._raw_pub.publish(raw_sensors_message(frame, stamp))
-        self._ir_pub.publish(rng)
-        self._contact_pub.publish(con)
+        if out.clock is not None:
+            self._clock_pub.publish(out.clock)
+        if out.raw is not None:
+            self._raw_pub.publish(out.raw)
+        self._ir_pub.publish(out.ir)
+        self._contact_pub.publish(out.contact)
         now = time.perf_counter()
         if len(self._pending_ns) > 64:
             self._pending_ns.clear()
         self._pending_ns[ns] = now
         self._awaiting_ns = ns
         self._t_published = now
-        self._enc_pub.publish(enc)      # closes the frame
+        self._enc_pub.publish(out.encoder)      # closes the frame
         if self._last_pub_wall is not None and not self.sim_time:
             self._intervals.append(now - self._last_pub_wall)
         self._last_pub_wall = now
         self.n_frames += 1
-        if self.publish_ground_truth and self._gt_pub.get_subscription_count():
-            self._gt_pub.publish(self._ground_truth_msg(stamp))   # evaluation only: last
+        if out.ground_truth is not None:
+            self._gt_pub.publish(out.ground_truth)   # evaluation only: last
 
     def _ground_truth_msg(self, stamp):
         g = self.hw.ground_truth()
@@ -476,6 +508,8 @@ class SimNode(Node):
         return m
 
     def _publish_diagnostics(self):
+        if self._destroyed.is_set():
+            return                  # destroyed (see _on_pwm)
         with self._lock:
             self._publish_diagnostics_locked()
 
