@@ -22,13 +22,14 @@ motor to 0 % at once, as the firmware and the bridge do; out-of-range ones are c
 Time.  ``sim_node.sim_time: false`` (default): real time.  A thread of its own (the "sensor
 clock", as the Due's hardware timer is on the robot) publishes frame k at ``start + k / rate_hz``
 on the monotonic clock, sleeping to each deadline (with an rclpy timer instead, the p99 publish
-period error was 1.0-1.9 ms here, with the thread 0.45-1.3 ms: bench/bench_nodes.py).  The
-physics of period k -> k+1 is computed as soon as the command answering frame k arrives (that
-command held from frame k's time, as below), so at the deadline there is only publishing left;
-a frame left unanswered is computed at its deadline with the command held before.  Stamps are
-ROS (system) time on the frame schedule (re-anchored after a stall longer than two periods,
-counted as an overrun).  ``sim_time: true``: the node publishes
-``/clock`` and runs **lock-step**: after publishing frame k it waits for the PWM command that
+period error was 1.0-1.9 ms here; with the thread, the next frame built ahead, 0.3-0.7 ms:
+bench/bench_nodes.py).  The physics of period k -> k+1 is computed, and its messages built, as
+soon as the command answering frame k arrives (that command held from frame k's time, as
+below), so at the deadline there is only publishing left; a frame left unanswered is computed
+at its deadline with the command held before.  Stamps are ROS (system) time on the frame
+schedule (re-anchored after a stall longer than two periods, counted as an overrun).
+
+``sim_time: true``: the node publishes ``/clock`` and runs **lock-step**: after publishing frame k it waits for the PWM command that
 answers it (the control node stamps its command with the frame's stamp), applies it and
 advances at once to frame k+1 -- as fast as the controller answers, deterministically.  An
 unanswered frame is advanced after ``lockstep_timeout`` seconds of wall time (counted);
