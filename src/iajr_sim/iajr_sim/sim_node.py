@@ -31,8 +31,9 @@ schedule (re-anchored after a stall longer than two periods, counted as an overr
 
 ``sim_time: true``: the node publishes ``/clock`` and runs **lock-step**: after publishing
 frame k it waits for the PWM command that answers it (the control node stamps its command with
-the frame's stamp), applies it and advances at once to frame k+1 -- as fast as the controller answers, deterministically.  An
-unanswered frame is advanced after ``lockstep_timeout`` seconds of wall time (counted);
+the frame's stamp), applies it and advances at once to frame k+1 -- as fast as the controller
+answers, deterministically.  An unanswered frame is advanced after ``lockstep_timeout`` seconds
+of wall time (counted);
 ``real_time_factor`` > 0 additionally paces the simulation to at most that multiple of real
 time (1.0: real time on simulated time, e.g. for teleop by hand).  Other nodes use it with
 ``-p use_sim_time:=true``.  A command answering frame k takes effect at frame k's time in both
