@@ -108,7 +108,7 @@
         enable_button: 0         # buttons[0]: dead-man (bridge: switch SwA, channel 5)
         speed_axis: 0            # axes[0] -> omega_d (bridge: throttle, channel 3); -1: off
         gain_axis: 1             # axes[1] -> lambda (bridge: knob VrB, channel 6); -1: off
-        omega_d_min: 0.0         # [rad/s] at axis -1
+        omega_d_min: 0.0         # [rad/s] at axis -1 (negative: spin and hop the other way)
         omega_d_max: 45.0        # [rad/s] at axis +1 (below the no-load speed 82.9 rad/s)
         lambda_min: 0.1          # [%/(rad/s)] at axis -1
         lambda_max: 10.0         # [%/(rad/s)] at axis +1 (below the bound)

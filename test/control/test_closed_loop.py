@@ -117,3 +117,21 @@ def test_tapping_loops_run(tap_cfg):
     rs = run_sampled(tap_cfg, ctl, 2.0)
     assert np.all(np.isfinite(rs.duty)) and np.all(np.abs(rs.duty) <= 100.0)
     assert rs.extra['spinner_velocity'][-1] > 10.0
+
+
+def test_tapping_robot_hops_and_the_spin_direction_steers_it():
+    """Beyond the thesis: the sampled 100 Hz controller within +/-100 % duty (Appendix A.2
+    robot, lambda 10) makes the tapping robot hop at 49 rad/s (its resonance), and spinning the
+    other way reverses the direction of travel (10 s from rest; 2 s report window)."""
+    from iajr_sim.params import default_config
+    from iajr_control.studies.tapping import hop_run
+    cfg = default_config('tapping')
+    v = {}
+    for wd in (49.0, -49.0):
+        r, _, m = hop_run(cfg, wd, 10.0, 'consistent', duration=10.0)
+        assert np.all(np.abs(r.duty) <= 100.0)
+        assert abs(m['mean_spinner_speed'] - wd) < 0.05 * abs(wd)
+        assert m['n_lift_offs_window'] >= 10                   # ~7 hops per second
+        assert m['clearance_max'] > 0.005                       # the front springs leave the ground
+        v[wd] = m['avg_forward_velocity']
+    assert v[49.0] < -0.05 and v[-49.0] > 0.03, v

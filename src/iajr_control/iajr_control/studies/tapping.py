@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from iajr_sim import analysis as A
 from iajr_sim.params import default_config
 from iajr_sim.simulator import SimulationError, make_model
@@ -12,10 +14,16 @@ from iajr_sim.simulator import SimulationError, make_model
 from .. import metrics as M
 from ..compensators import eq_3_39_constants
 from ..continuous import ContinuousLaw, unlimited_config
-from ..loops import run_continuous
+from ..controller import Controller, ControllerSettings
+from ..loops import run_continuous, run_sampled
+from ..plant import spinner_plant
 
 SCALE = 10.0
 T_RUN = 20.0
+# Beyond the thesis: the hopping map of the sampled controller (what the nodes run) within the
+# motor's real limits, lambda inside the 100 Hz bound (15.1 for the tapping spinner).
+HOP_LAMBDA = 10.0
+HOP_SPEEDS = (36.0, 40.0, 45.0, 49.0, 55.0, 60.0)
 
 
 def tap_run(cfg, omega_d, lam, comp, saturation=False, at_speed=False, duration=T_RUN):
@@ -35,6 +43,100 @@ def tap_run(cfg, omega_d, lam, comp, saturation=False, at_speed=False, duration=
     except SimulationError as exc:
         return None, inputs, str(exc)
     return r, inputs, ''
+
+
+def lifted_time(events, t0: float, t1: float) -> float:
+    """Time in [t0, t1] during which the back pivot would have to pull (``pivot_lift`` to
+    ``pivot_reload``): outside the thesis's model (docs/physics.md)."""
+    total, since = 0.0, None
+    for e in sorted(events, key=lambda e: e.t):
+        if e.kind == 'pivot_lift':
+            since = e.t
+        elif e.kind == 'pivot_reload' and since is not None:
+            total += max(0.0, min(e.t, t1) - max(since, t0))
+            since = None
+    if since is not None:
+        total += max(0.0, t1 - max(since, t0))
+    return total
+
+
+def hop_run(cfg, omega_d: float, lam: float, comp: str, duration: float = T_RUN):
+    """The sampled 100 Hz controller through ``SimulatedHardware`` (sensors, +/-100 % duty,
+    one-period latency), true spinner parameters, from static equilibrium at rest."""
+    p = spinner_plant(cfg)
+    ctl = Controller(cfg, ControllerSettings(mode='control', omega_d=omega_d, lam=lam,
+                                             compensator=comp, phi0=(p.a2, p.a3, p.a4)))
+    r = run_sampled(cfg, ctl, duration, seed=0)
+    m = M.summarize_tapping(r, cfg)
+    m['lifted_fraction_window'] = lifted_time(r.events, r.t[-1] - 2.0, r.t[-1]) / 2.0
+    m['saturated_fraction_window'] = float(np.mean(r.extra['saturated'][r.t >= r.t[-1] - 2.0]))
+    inputs = dict(robot='tapping', variant=cfg.variant or 'appendix', omega_d=omega_d, lam=lam,
+                  compensator=comp, saturation=True, duration=duration, form='sampled 100 Hz',
+                  start='static equilibrium, spinner at rest hanging down')
+    return r, inputs, m
+
+
+def hop_map(ctx, d):
+    """Average forward velocity against the desired spinner speed, both spin directions."""
+    cfg = default_config('tapping')
+    speeds = HOP_SPEEDS[1::2] if ctx.quick else HOP_SPEEDS
+    dur = 10.0 if ctx.quick else T_RUN
+    rows, traces = [], {}
+    for wd in [-w for w in reversed(speeds)] + list(speeds):
+        for comp in ('consistent', 'none'):
+            if comp == 'none' and abs(wd) != 49.0:
+                continue
+            ctx.log(f'hopping map: omega_d {wd:+.0f}, lambda {HOP_LAMBDA}, {comp}')
+            r, inp, m = hop_run(cfg, wd, HOP_LAMBDA, comp, dur)
+            ctx.scenario(f'tapping_hop_{wd:+.0f}_{comp}', inp, m)
+            rows.append((wd, comp, m))
+            if abs(wd) == 49.0:
+                traces[f'omega_d {wd:+.0f}, {comp}'] = r
+    for wd in (49.0, -49.0):
+        m = {c: mm for w, c, mm in rows if w == wd}
+        if 'consistent' not in m:
+            continue
+        mc, mn = m['consistent'], m.get('none')
+        ctx.row('beyond', f'hopping within +/-100 % PWM (sampled 100 Hz, lambda {HOP_LAMBDA:g}, '
+                f'compensator): avg forward velocity at omega_d {wd:+.0f}', '',
+                mc['avg_forward_velocity'], 'm/s',
+                note=(f"no compensator {mn['avg_forward_velocity']:+.4f} m/s; " if mn else '')
+                + f"{mc['n_lift_offs_window']} hops in the last 2 s, clearance "
+                f"{mc['clearance_max'] * 100:.1f} cm, duty saturated "
+                f"{mc['saturated_fraction_window'] * 100:.0f} %, back pivot would pull "
+                f"{mc['lifted_fraction_window'] * 100:.0f} % of the time")
+    best = max((r for r in rows if r[1] == 'consistent'), key=lambda r: r[2]['avg_forward_velocity'])
+    worst = min((r for r in rows if r[1] == 'consistent'), key=lambda r: r[2]['avg_forward_velocity'])
+    ctx.row('beyond', 'hopping map: fastest +x / -x travel (omega_d)', '',
+            f"{best[2]['avg_forward_velocity']:+.4f} m/s ({best[0]:+.0f}) / "
+            f"{worst[2]['avg_forward_velocity']:+.4f} m/s ({worst[0]:+.0f})", '',
+            note='direction and speed of travel depend on the spin direction and speed (map: '
+                 'tapping_hopping_map.png); the thesis quotes 0.0773 m/s at 39 rad/s')
+    fig, ax = ctx.figure(2, 1, figsize=(8, 7))
+    for sign, label in ((-1, 'compensator (consistent)'), (1, None)):
+        cons = [r for r in rows if r[1] == 'consistent' and r[0] * sign > 0]
+        ax[0, 0].plot([r[0] for r in cons], [r[2]['avg_forward_velocity'] for r in cons], 'o-',
+                      color='C0', label=label)
+    none = [r for r in rows if r[1] == 'none']
+    ax[0, 0].plot([r[0] for r in none], [r[2]['avg_forward_velocity'] for r in none], 's',
+                  color='C1', label='no compensator')
+    ax[0, 0].axhline(0.0, color='k', lw=0.5)
+    ax[0, 0].set_xlabel('omega_d [rad/s]')
+    ax[0, 0].set_ylabel('avg forward velocity [m/s]\n(last 2 s)')
+    ax[0, 0].legend(fontsize=8)
+    ax[0, 0].set_title(f'Tapping robot hopping map (Appendix A.2): sampled 100 Hz,\n'
+                       f'lambda {HOP_LAMBDA:g}, +/-100 % duty, 20 s from rest', fontsize=10)
+    for label, r in traces.items():
+        ax[1, 0].plot(r.t, r.x[:, 0], lw=0.8, label=label)
+    ax[1, 0].set_xlabel('t [s]')
+    ax[1, 0].set_ylabel('X_m [m]')
+    ax[1, 0].legend(fontsize=8)
+    ctx.save_figure(fig, d / 'tapping_hopping_map.png')
+    ctx.save_csv(d / 'tapping_hopping_map.csv', {
+        'omega_d': [r[0] for r in rows], 'compensator': [r[1] for r in rows],
+        **{k: [r[2][k] for r in rows] for k in (
+            'avg_forward_velocity', 'mean_spinner_speed', 'n_lift_offs_window', 'clearance_max',
+            'saturated_fraction_window', 'lifted_fraction_window')}})
 
 
 def run(ctx):
@@ -138,5 +240,6 @@ def run(ctx):
         cols[f'psi_{key}'] = r.x[k, 1]
         cols[f'omega_{key}'] = r.x[k, 5]
     ctx.save_csv(d / 'tapping.csv', cols)
+    hop_map(ctx, d)
     ctx.end()
 
