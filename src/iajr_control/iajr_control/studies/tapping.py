@@ -1,5 +1,7 @@
 """Study: the tapping robot, thesis Figs 4.21-4.29, including the average forward velocity at
-omega_d = 39, lambda = 0.003 with and without the spring compensator (thesis 0.0773 m/s)."""
+omega_d = 39, lambda = 0.003 with and without the spring compensator (thesis 0.0773 m/s); and,
+beyond the thesis, the hopping map: forward velocity against omega_d (both spin directions) of
+the sampled 100 Hz controller within the motor's real limits."""
 
 from __future__ import annotations
 
