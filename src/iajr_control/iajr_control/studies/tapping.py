@@ -107,8 +107,9 @@ def hop_map(ctx, d):
                 f"{mc['clearance_max'] * 100:.1f} cm, duty saturated "
                 f"{mc['saturated_fraction_window'] * 100:.0f} %, back pivot would pull "
                 f"{mc['lifted_fraction_window'] * 100:.0f} % of the time")
-    best = max((r for r in rows if r[1] == 'consistent'), key=lambda r: r[2]['avg_forward_velocity'])
-    worst = min((r for r in rows if r[1] == 'consistent'), key=lambda r: r[2]['avg_forward_velocity'])
+    with_comp = [r for r in rows if r[1] == 'consistent']
+    best = max(with_comp, key=lambda r: r[2]['avg_forward_velocity'])
+    worst = min(with_comp, key=lambda r: r[2]['avg_forward_velocity'])
     ctx.row('beyond', 'hopping map: fastest +x / -x travel (omega_d)', '',
             f"{best[2]['avg_forward_velocity']:+.4f} m/s ({best[0]:+.0f}) / "
             f"{worst[2]['avg_forward_velocity']:+.4f} m/s ({worst[0]:+.0f})", '',
@@ -116,7 +117,7 @@ def hop_map(ctx, d):
                  'tapping_hopping_map.png); the thesis quotes 0.0773 m/s at 39 rad/s')
     fig, ax = ctx.figure(2, 1, figsize=(8, 7))
     for sign, label in ((-1, 'compensator (consistent)'), (1, None)):
-        cons = [r for r in rows if r[1] == 'consistent' and r[0] * sign > 0]
+        cons = [r for r in with_comp if r[0] * sign > 0]
         ax[0, 0].plot([r[0] for r in cons], [r[2]['avg_forward_velocity'] for r in cons], 'o-',
                       color='C0', label=label)
     none = [r for r in rows if r[1] == 'none']
