@@ -27,7 +27,9 @@ wall time, sim + control on one executor) for both executors.
 
 Usage:  source env.sh && python bench/bench_nodes.py [--seconds 15] [--executors events,single]
 Writes out/bench/bench_nodes.json.  Run on a quiet machine: other load shows up directly in
-the jitter and latency tails.
+the jitter and latency tails.  The bench also measures the timer floor before and after (how late
+a plain ``time.sleep`` to 10 ms deadlines wakes up): on a noisy virtual machine it alone can
+exceed the 0.5 ms target, and no node can be steadier than it.
 """
 import argparse
 import json
@@ -41,7 +43,7 @@ import time
 
 import numpy as np
 
-from benchlib import pct
+from benchlib import pct, sleep_lateness
 
 ROOT = os.path.abspath(os.path.join(os.path.dirname(__file__), '..'))
 CONFIG = os.path.join(ROOT, 'config', 'basketball.yaml')
@@ -247,6 +249,9 @@ def main():
     os.environ.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     with open('/proc/loadavg') as fh:
         load0 = fh.read().split()[:3]
+    base0 = sleep_lateness()
+    print(f'[bench] timer floor: a plain sleep to 10 ms deadlines wakes late by p50 {base0[0]:.3f}'
+          f' / p99 {base0[1]:.3f} / max {base0[2]:.3f} ms', flush=True)
     rows = []
     runs = [(exe, False) for exe in a.executors.split(',')]
     if not a.no_watched:
@@ -286,13 +291,17 @@ def main():
         print(f2.format('x real time', *[f'{r["real_time_factor"]:.1f}' for r in ls]))
     with open('/proc/loadavg') as fh:
         load1 = fh.read().split()[:3]
+    base1 = sleep_lateness()
     print(f'\nload average before {" ".join(load0)}, after {" ".join(load1)} '
           f'({os.cpu_count()} cores)')
+    print(f'timer floor (plain sleep lateness p99) before {base0[1]:.3f} ms, after '
+          f'{base1[1]:.3f} ms: period errors and latency tails cannot be better than this')
     os.makedirs(os.path.join(ROOT, 'out', 'bench'), exist_ok=True)
     path = os.path.join(ROOT, 'out', 'bench', 'bench_nodes.json')
     with open(path, 'w') as fh:
         json.dump({'two_process': rows, 'lockstep': ls, 'loadavg_before': load0,
-                   'loadavg_after': load1}, fh, indent=1)
+                   'loadavg_after': load1, 'sleep_lateness_ms_before': base0,
+                   'sleep_lateness_ms_after': base1}, fh, indent=1)
     print(f'wrote {path}')
     return 0
 

@@ -22,3 +22,19 @@ def rate(fn, seconds, check_every=100):
         if n % check_every == 0 and time.perf_counter() >= deadline:
             break
     return n / (time.perf_counter() - t0)
+
+
+def sleep_lateness(seconds=3.0, period=0.01):
+    """How late a plain ``time.sleep`` to 10 ms deadlines wakes up on this machine now: the floor
+    under every real-time number (a noisy virtual machine shows up here first).  Returns
+    ``(p50, p99, max)`` in ms."""
+    late = []
+    t = time.monotonic()
+    for _ in range(int(seconds / period)):
+        t += period
+        d = t - time.monotonic()
+        if d > 0:
+            time.sleep(d)
+        late.append(time.monotonic() - t)
+    a = np.asarray(late) * 1e3
+    return float(np.percentile(a, 50)), float(np.percentile(a, 99)), float(a.max())
