@@ -46,7 +46,7 @@ def test_compensated_jumping_settles_on_a_limit_cycle(bb_cfg, lam):
     r = _bb(bb_cfg, 25.7, lam, 'consistent', 30.0)
     ap = M.apex_sequence(r.t, r.x[:, 0], r.contact)
     lc = M.limit_cycle(ap['y_apex'] - bb_cfg.body.S_f, ap['t_apex'], rel_tol=0.01)
-    assert 1 <= lc['k'] <= 4
+    assert lc['k'] == 1, lc                           # period-1 limit cycle
     assert lc['settle_time'] < 25.0
     tail = ap['y_apex'][-lc['k'] * 4:] - bb_cfg.body.S_f
     assert np.all(tail > 1e-3)                         # really jumping (> 1 mm clearance)
